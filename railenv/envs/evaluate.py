@@ -1,0 +1,270 @@
+"""Score a layout and its processing on realised scenarios, without a gym loop.
+
+``evaluate_on(layout, processing, scenario)`` measures the layout on one realised scenario
+(noise and the sites' faults), identifies and scores; :func:`evaluate` averages over scenario
+seeds and :func:`evaluate_batch` scores many layouts on the same seeds (each scenario is
+simulated once, see :mod:`railenv.envs.scenario`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from estimators.metrics import pair_modes
+from estimators.track.axle_box import RailProfileEstimate
+from railenv.envs.identify import Identification, identify
+from railenv.envs.processing import ProcessingConfig
+from railenv.envs.scenario import Scenario, ScenarioConfig, measurement_rng, realise
+from railenv.envs.scoring import (
+    ScoreConfig,
+    band_rms_term,
+    modal_terms,
+    sensor_cost,
+    weighted_mean,
+)
+from railenv.errors import RailenvTypeError, RailenvValueError
+from railenv.measurement import measure
+from railenv.sensors import Layout, candidate_sites
+from railenv.standards.en13848 import TOLERANCES, band_edges, band_filter, compare
+
+#: Space step of the track comparison [m] (the de-facto step of recording cars).
+TRACK_DX_M = 0.25
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """The score of one layout on one scenario.
+
+    Attributes
+    ----------
+    score : float
+    score_terms : dict str -> float
+        Every component: the modal and track terms, ``modal``, ``track``, ``sensor_cost`` and
+        ``score``.
+    modal_pairs : tuple of (int, int)
+        (target mode, estimate) index pairs.
+    mac_matrix : ndarray, shape (n_target, n_estimates)
+    target_hz, target_damping : ndarray, shape (n_target,)
+    track_table : DataFrame
+        One row per (rail, band): estimated and true RMS, pass.
+    identification : Identification
+    messages : dict
+    seed : int
+    """
+
+    score: float
+    score_terms: dict
+    modal_pairs: tuple
+    mac_matrix: np.ndarray
+    target_hz: np.ndarray
+    target_damping: np.ndarray
+    track_table: pd.DataFrame
+    identification: Identification
+    messages: dict = field(default_factory=dict)
+    seed: int = -1
+
+
+def _as_layout(layout, vehicle) -> Layout:
+    if isinstance(layout, Layout):
+        return layout.validate(vehicle)
+    if isinstance(layout, str):
+        return Layout.preset(layout, vehicle)
+    if isinstance(layout, Sequence):
+        return Layout(tuple(layout)).validate(vehicle)
+    raise RailenvTypeError(
+        f"layout must be a Layout, a preset name or a sequence of site names, got {type(layout)}")
+
+
+def _true_rail(scenario: Scenario, rail: str, positions_m: np.ndarray) -> np.ndarray:
+    profile = scenario.profile
+    return np.interp(positions_m, profile.x_m, profile.rail(rail), period=profile.length_m)
+
+
+def _true_band_rms(scenario: Scenario, rail: str, band: str) -> float:
+    """Band-filtered RMS of a true rail over the section the run covered (cached)."""
+    cache = scenario.__dict__.setdefault("_band_rms", {})
+    if (rail, band) not in cache:
+        pos = scenario.response.track_position_m
+        grid = np.arange(pos.min(), pos.max(), TRACK_DX_M)
+        values = _true_rail(scenario, rail, grid)
+        cache[(rail, band)] = float(band_filter(values, TRACK_DX_M, band).std())
+    return cache[(rail, band)]
+
+
+def _psd_band_rms(estimate, band: str) -> float:
+    n, g = estimate.n_cycles_per_m, estimate.psd_spatial
+    lam_min, lam_max = band_edges(band)
+    keep = (n >= 1 / lam_max) & (n <= 1 / lam_min) & np.isfinite(g)
+    if keep.sum() < 2:
+        return np.nan
+    return float(np.sqrt(max(np.trapezoid(np.clip(g[keep], 0, None), n[keep]), 0.0)))
+
+
+def _classify(estimate, scenario: Scenario, family: str):
+    try:
+        if isinstance(estimate, RailProfileEstimate):
+            rail = "left" if "left" in estimate.rails else next(iter(estimate.rails))
+            return estimate.classify(rail, family).track_class
+        v = estimate.speed_mps
+        return estimate.classify(family, band_hz=(v / 70.0, v / 3.0)).track_class
+    except (ValueError, ArithmeticError):
+        return None
+
+
+def _track_scores(identification: Identification, scenario: Scenario, config: ScoreConfig):
+    estimate = identification.track
+    tol = TOLERANCES[config.tolerance]["longitudinal_level"]
+    if estimate is None:
+        terms = dict.fromkeys(("bands_within_tolerance", "band_rms", "class_correct"), 0.0)
+        return terms, pd.DataFrame(columns=["rail", "band", "rms_true_m", "rms_est_m", "pass"])
+    rows = []
+    if isinstance(estimate, RailProfileEstimate):
+        window = estimate.common_range()
+        origin = estimate.info["origin_x_m"]
+        contacts = scenario.nominal.contacts
+        j = int(np.argmin([abs(c.x_m - origin) for c in contacts]))
+        positions = estimate.x_m[window] + scenario.response.track_position_m[0, j]
+        for rail, values in estimate.rails.items():
+            truth = _true_rail(scenario, rail, positions)
+            table = compare(truth, values[window], estimate.dx_m, tolerance=config.tolerance,
+                            bands=config.bands)
+            for _, row in table.iterrows():
+                rows.append({"rail": rail, "band": row["band"],
+                             "rms_true_m": row["rms_reference_m"], "rms_est_m": row["rms_test_m"],
+                             "pass": bool(row["pass"]) if row["pass"] is not None else False,
+                             "note": row["note"]})
+    else:
+        rails = ("left", "right") if scenario.config.two_rails else ("centre",)
+        for band in config.bands:
+            rms_est = _psd_band_rms(estimate, band)
+            # the estimators give one profile PSD for both rails: compare with their mean RMS
+            rms_true = float(np.mean([_true_band_rms(scenario, r, band) for r in rails]))
+            ratio = rms_est / rms_true
+            ok = bool(np.isfinite(ratio) and abs(ratio - 1) <= tol[band][0])
+            rows.append({"rail": "+".join(rails), "band": band, "rms_true_m": rms_true,
+                         "rms_est_m": rms_est, "pass": ok,
+                         "note": "" if np.isfinite(ratio) else "band not resolved by the spectra"})
+    table = pd.DataFrame(rows)
+    estimated_class = _classify(estimate, scenario, scenario.config.profile_family)
+    terms = {
+        "bands_within_tolerance": float(table["pass"].mean()) if len(table) else 0.0,
+        "band_rms": band_rms_term(table["rms_est_m"] / table["rms_true_m"], config)
+        if len(table) else 0.0,
+        "class_correct": float(estimated_class is not None
+                               and str(estimated_class) == str(scenario.track_class)),
+    }
+    return terms, table
+
+
+def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
+                score: ScoreConfig | None = None) -> Evaluation:
+    """Measure ``layout`` on ``scenario``, identify with ``processing`` and score.
+
+    The measurement noise comes from :func:`railenv.envs.scenario.measurement_rng` of the
+    scenario seed; the layout's sites carry the scenario's faults.
+    """
+    config = score or ScoreConfig()
+    if not isinstance(processing, ProcessingConfig):
+        raise RailenvTypeError(f"processing must be a ProcessingConfig, got {type(processing)}")
+    layout = _as_layout(layout, scenario.nominal)
+    faults = [f for site in layout.sites for f in scenario.faults.get(site, ())]
+    recording = measure(scenario.response, layout, snr_db=scenario.snr_db, faults=faults,
+                        rng=measurement_rng(scenario.seed))
+    result = identify(recording, processing, scenario.nominal, scenario.coherence,
+                      calibration_speed_mps=float(np.mean(scenario.config.speed_mps)))
+    truth = recording.truth
+    target = truth.modes.frequencies_hz < config.target_max_hz
+    f_ref = truth.modes.frequencies_hz[target]
+    z_ref = truth.modes.damping_ratios[target]
+    shapes_ref = truth.mode_shapes[:, target]
+    modal = result.modal
+    pairing = pair_modes(f_ref, shapes_ref, modal.frequencies_hz, modal.shapes,
+                         min_mac=config.min_mac, max_relative_df=config.max_pair_df)
+    terms = modal_terms(pairing.pairs, pairing.mac, f_ref, z_ref, modal.frequencies_hz,
+                        modal.damping_ratios, config)
+    track_terms, track_table = _track_scores(result, scenario, config)
+    catalogue = candidate_sites(scenario.nominal)
+    cost = sensor_cost([catalogue[s].cost_class for s in layout.sites], config)
+    modal_part = weighted_mean(terms, config.modal_weights)
+    track_part = weighted_mean(track_terms, config.track_weights)
+    total = config.weight_modal * modal_part + config.weight_track * track_part - cost
+    score_terms = {**{f"modal_{k}": v for k, v in terms.items()},
+                   **{f"track_{k}": v for k, v in track_terms.items()},
+                   "modal": modal_part, "track": track_part, "sensor_cost": cost,
+                   "score": total}
+    return Evaluation(total, score_terms, pairing.pairs, pairing.mac, f_ref, z_ref, track_table,
+                      result, dict(result.messages), scenario.seed)
+
+
+@dataclass(frozen=True, eq=False)
+class EvaluationSummary:
+    """Scores of one layout over several scenario seeds.
+
+    Attributes
+    ----------
+    layout : Layout
+    score : float
+        Mean over seeds.
+    score_terms : dict
+        Mean of every component over seeds.
+    per_seed : DataFrame
+        One row per seed with every component.
+    evaluations : tuple of Evaluation
+    """
+
+    layout: Layout
+    score: float
+    score_terms: dict
+    per_seed: pd.DataFrame
+    evaluations: tuple
+
+
+def _check_seeds(seeds) -> list[int]:
+    seeds = [int(s) for s in np.atleast_1d(seeds)]
+    if not seeds:
+        raise RailenvValueError("seeds is empty; give at least one scenario seed")
+    return seeds
+
+
+def evaluate(layout, processing: ProcessingConfig | None = None,
+             scenario: ScenarioConfig | None = None, *, seeds, score: ScoreConfig | None = None,
+             ) -> EvaluationSummary:
+    """Mean score of ``layout`` over the scenarios ``seeds`` of ``scenario``.
+
+    Parameters
+    ----------
+    layout : Layout, preset name or sequence of site names
+    processing : ProcessingConfig, optional (default settings)
+    scenario : ScenarioConfig, optional (default 17-DOF scenario)
+    seeds : int or sequence of int
+        Scenario seeds.
+    score : ScoreConfig, optional
+    """
+    scenario = scenario or ScenarioConfig()
+    processing = processing or ProcessingConfig()
+    layout = _as_layout(layout, scenario.vehicle)
+    evaluations = tuple(evaluate_on(layout, processing, realise(scenario, s), score)
+                        for s in _check_seeds(seeds))
+    per_seed = pd.DataFrame([{"seed": e.seed, **e.score_terms} for e in evaluations])
+    means = per_seed.drop(columns="seed").mean().to_dict()
+    return EvaluationSummary(layout, float(means["score"]), means, per_seed, evaluations)
+
+
+def evaluate_batch(layouts, processing: ProcessingConfig | None = None,
+                   scenario: ScenarioConfig | None = None, *, seeds,
+                   score: ScoreConfig | None = None) -> pd.DataFrame:
+    """Score many layouts on the same seeds: one row per layout with the mean of every
+    component (scenarios are simulated once and shared)."""
+    scenario = scenario or ScenarioConfig()
+    processing = processing or ProcessingConfig()
+    seeds = _check_seeds(seeds)
+    rows = []
+    for layout in layouts:
+        summary = evaluate(layout, processing, scenario, seeds=seeds, score=score)
+        rows.append({"layout": summary.layout.name, "sites": ",".join(summary.layout.sites),
+                     "n_sensors": len(summary.layout), **summary.score_terms})
+    return pd.DataFrame(rows)

@@ -1,0 +1,158 @@
+"""Run the estimators a :class:`~railenv.envs.processing.ProcessingConfig` names on a recording.
+
+What the estimators may use: the recording (data, fs, channel metadata, measured speed), the
+*nominal* vehicle, and the coherence model of the scenario family (a modelling choice, not the
+realised track). Never the truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from estimators.errors import EstimatorValueError
+from estimators.oma import CorrelatedInputs, plscf, select_modes, ssi_cov
+from estimators.oma.model_update import update_model
+from estimators.oma.selection import ModalEstimate
+from estimators.spectra import SpectralMatrix, csd_matrix
+from estimators.track import axle_box_profile, frf_inversion
+from estimators.track.gonzalez import GonzalezCalibration, gonzalez_extract
+from railenv.antialias import spectral_decimate
+from railenv.envs.processing import ProcessingConfig
+from railenv.sensors import candidate_sites
+from railenv.track.input_psd import input_structure
+
+#: Lowest frequency of the identification band [Hz].
+BAND_MIN_HZ = 0.3
+#: The anti-alias filter is flat up to this fraction of the (decimated) rate.
+FLAT_FRACTION = 0.4
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """Spectra, modal estimate and track estimate of one recording.
+
+    Attributes
+    ----------
+    spectra : SpectralMatrix
+    fs_hz : float
+        Rate after decimation [Hz].
+    band_hz : (float, float)
+        Identification band actually used.
+    modal : ModalEstimate
+    track : RailProfileEstimate, ProfilePSDEstimate or None
+    messages : dict
+        Why an estimate is missing or partial (``"modal"``, ``"track"``).
+    stabilisation : Stabilisation or None
+        The stabilisation diagram of the OMA methods (None for model updating).
+    """
+
+    spectra: SpectralMatrix
+    fs_hz: float
+    band_hz: tuple[float, float]
+    modal: ModalEstimate
+    track: object
+    messages: dict = field(default_factory=dict)
+    stabilisation: object = None
+
+
+def _empty_modal(n_ch: int, method: str, message: str) -> ModalEstimate:
+    empty = np.zeros(0)
+    return ModalEstimate(empty, empty, np.zeros((n_ch, 0), complex), empty, empty,
+                         np.zeros(0, int), empty, method, message)
+
+
+def _spectra(x: np.ndarray, fs: float, p: ProcessingConfig) -> SpectralMatrix:
+    n = min(p.segment_length, x.shape[0] // 4)
+    if p.spectral_method == "welch":
+        return csd_matrix(x, fs, method="welch", nperseg=n, noverlap=int(p.overlap * n))
+    beta = p.exp_window * fs / (n // 2) if p.exp_window > 0 else None
+    return csd_matrix(x, fs, method="correlogram", max_lag=n // 2, exp_window=beta)
+
+
+def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
+             calibration_speed_mps: float | None = None) -> Identification:
+    """Modal and track estimates of ``recording`` with the settings ``processing``.
+
+    Parameters
+    ----------
+    recording : railenv.Recording
+    processing : ProcessingConfig
+    nominal : VehicleModel
+        The vehicle the analyst knows (model updating starts from it; FRF inversion and the
+        Gonzalez calibration use it).
+    coherence : Coherence, optional
+        Spatial L/R coherence model assumed by the estimators.
+    calibration_speed_mps : float, optional
+        Speed of the Gonzalez calibration (default: the run's mean measured speed).
+    """
+    speed = float(np.mean(recording.speed_mps))
+    q = processing.decimation
+    x = spectral_decimate(recording.data, q) if q > 1 else recording.data
+    fs = recording.fs_hz / q
+    band = (BAND_MIN_HZ, min(processing.band_max_hz, FLAT_FRACTION * fs))
+    messages: dict[str, str] = {}
+    spectra = _spectra(x, fs, processing)
+    catalogue = candidate_sites(nominal)
+    c_dof, c_rail = catalogue.observation_matrices(recording.channel_names)
+    n_ch = x.shape[1]
+    stabilisation = None
+    method = processing.oma_method
+    try:
+        if method == "model_update":
+            update = update_model(spectra, nominal, speed, c_dof, rail_observation=c_rail,
+                                  coherence=coherence, band_hz=band)
+            modal = update.modal
+        else:
+            orders = list(range(4, processing.max_order + 1, 2))
+            if method == "ssi_cov":
+                block_rows = max(2, -(-processing.max_order // n_ch) + 1)
+                stabilisation = ssi_cov(x, fs, n_block_rows=block_rows, orders=orders,
+                                        band_hz=band)
+            else:
+                inputs = None if method == "plscf_classic" else \
+                    CorrelatedInputs.from_vehicle(nominal, speed, coherence)
+                route = "lag_offset" if method == "plscf_lag_offset" else "modulated"
+                stabilisation = plscf(spectra, orders, band_hz=band, inputs=inputs, route=route)
+            modal = select_modes(stabilisation)
+    except (EstimatorValueError, np.linalg.LinAlgError) as error:
+        modal = _empty_modal(n_ch, method, f"{method} failed: {error}")
+    if modal.message:
+        messages["modal"] = modal.message
+    track, track_message = _track(recording, processing, nominal, coherence, spectra, speed,
+                                  calibration_speed_mps, c_dof, c_rail)
+    if track_message:
+        messages["track"] = track_message
+    return Identification(spectra, fs, band, modal, track, messages, stabilisation)
+
+
+def _track(recording, processing, nominal, coherence, spectra, speed, calibration_speed,
+           c_dof, c_rail):
+    kind = processing.track_estimator
+    try:
+        if kind == "axle_box":
+            return axle_box_profile(recording), ""
+        if kind == "frf_inversion":
+            return frf_inversion(spectra, nominal, speed, c_dof, rail_observation=c_rail), ""
+        return gonzalez_extract(gonzalez_model_calibration(
+            spectra.f_hz, nominal, calibration_speed or speed, c_dof, c_rail, coherence),
+            spectra), ""
+    except EstimatorValueError as error:
+        return None, f"{kind}: {error}"
+
+
+def gonzalez_model_calibration(f_hz, nominal, speed_mps, c_dof, c_rail,
+                               coherence=None) -> GonzalezCalibration:
+    """Gonzalez transfer functions H_t(f) = G_out,ii/G_d from the nominal model at
+    ``speed_mps`` (eq. 3.21 with G_in = G_d W): the limit of a long calibration run on a known
+    track with the nominal vehicle."""
+    f = np.asarray(f_hz, dtype=float)
+    fp = np.where(f > 0, f, 1e-6)
+    w = 2 * np.pi * fp
+    h = -(w**2)[:, None, None] * (np.einsum("od,fdc->foc", c_dof,
+                                            nominal.frf(fp, "displacement")) + c_rail[None])
+    structure = input_structure(nominal, coherence, speed_mps, fp)
+    transfer = np.real(np.einsum("foc,fcd,fod->fo", h, structure, np.conj(h)))
+    transfer[f <= 0] = 0.0
+    return GonzalezCalibration(f, transfer, float(speed_mps))

@@ -1,0 +1,159 @@
+"""Processing settings: how a recording is turned into modal and track estimates.
+
+:class:`ProcessingConfig` is one choice of every setting; :data:`PROCESSING_OPTIONS` lists the
+discrete values an agent picks from (the ``MultiDiscrete`` action of ``ProcessingDesign-v0``),
+in the order of :data:`PROCESSING_FIELDS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from railenv.errors import RailenvValueError
+
+OMA_METHODS = ("model_update", "ssi_cov", "plscf_classic", "plscf_correlated",
+               "plscf_lag_offset")
+SPECTRAL_METHODS = ("welch", "correlogram")
+TRACK_ESTIMATORS = ("axle_box", "gonzalez", "frf_inversion")
+
+#: The discrete choices of each setting (the MultiDiscrete action, one entry per field).
+PROCESSING_OPTIONS: dict[str, tuple] = {
+    "spectral_method": SPECTRAL_METHODS,
+    "segment_length": (256, 512, 1024, 2048),
+    "overlap": (0.0, 0.5, 0.75),
+    "exp_window": (0.0, 0.5, 2.0),
+    "oma_method": OMA_METHODS,
+    "max_order": (16, 24, 32, 40),
+    "band_max_hz": (12.0, 25.0, 40.0),
+    "decimation": (1, 2, 4),
+    "track_estimator": TRACK_ESTIMATORS,
+}
+PROCESSING_FIELDS = tuple(PROCESSING_OPTIONS)
+
+
+@dataclass(frozen=True)
+class ProcessingConfig:
+    """Processing of one recording.
+
+    Parameters
+    ----------
+    spectral_method : {"welch", "correlogram"}
+        Cross-spectral matrix estimator (:func:`estimators.spectra.csd_matrix`).
+    segment_length : int
+        Welch segment length, or twice the largest correlogram lag [samples after decimation].
+    overlap : float
+        Welch overlap as a fraction of the segment, in [0, 0.9].
+    exp_window : float
+        Correlogram exponential window: the decay β [1/s] is this value × fs/segment_length
+        (the window falls to e^−exp_window at the last lag); its added damping is removed by
+        the estimators. 0: no window. Ignored by Welch.
+    oma_method : one of :data:`OMA_METHODS`
+        ``model_update`` (grey-box update of the nominal vehicle, :mod:`estimators.oma.model_update`),
+        ``ssi_cov`` (classic SSI on the time series), ``plscf_classic`` (eq. 2.84),
+        ``plscf_correlated`` (the modulated model of eq. 2.88) or ``plscf_lag_offset``
+        (half spectra from correlations beyond the largest axle delay).
+    max_order : int
+        Largest model order of the stabilisation diagram (orders 4, 6, …, max_order).
+    band_max_hz : float
+        Upper end of the identification band [Hz]; clipped to 0.4 × the decimated rate,
+        where the anti-alias filter is still flat.
+    decimation : int
+        Integer decimation before identification (1, 2, 4, ...).
+    track_estimator : one of :data:`TRACK_ESTIMATORS`
+    """
+
+    spectral_method: str = "welch"
+    segment_length: int = 512
+    overlap: float = 0.5
+    exp_window: float = 0.0
+    oma_method: str = "model_update"
+    max_order: int = 24
+    band_max_hz: float = 25.0
+    decimation: int = 4
+    track_estimator: str = "axle_box"
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("spectral_method", SPECTRAL_METHODS),
+                              ("oma_method", OMA_METHODS), ("track_estimator", TRACK_ESTIMATORS)):
+            if getattr(self, name) not in allowed:
+                raise RailenvValueError(
+                    f"ProcessingConfig.{name}={getattr(self, name)!r}; allowed: "
+                    f"{', '.join(allowed)}")
+        if not (isinstance(self.segment_length, int | np.integer) and self.segment_length >= 64):
+            raise RailenvValueError(
+                f"ProcessingConfig.segment_length={self.segment_length!r} must be an int >= 64")
+        if not 0 <= self.overlap <= 0.9:
+            raise RailenvValueError(f"ProcessingConfig.overlap={self.overlap!r}: allowed 0..0.9")
+        if not 0 <= self.exp_window <= 10:
+            raise RailenvValueError(
+                f"ProcessingConfig.exp_window={self.exp_window!r}: allowed 0..10")
+        if not (isinstance(self.max_order, int | np.integer) and 4 <= self.max_order <= 120):
+            raise RailenvValueError(
+                f"ProcessingConfig.max_order={self.max_order!r} must be an int in 4..120")
+        if not 1 <= self.band_max_hz <= 1000:
+            raise RailenvValueError(
+                f"ProcessingConfig.band_max_hz={self.band_max_hz!r}: allowed 1..1000 Hz")
+        if not (isinstance(self.decimation, int | np.integer) and 1 <= self.decimation <= 16):
+            raise RailenvValueError(
+                f"ProcessingConfig.decimation={self.decimation!r} must be an int in 1..16")
+
+    @classmethod
+    def from_dict(cls, values: dict) -> ProcessingConfig:
+        names = [f.name for f in fields(cls)]
+        unknown = [k for k in values if k not in names]
+        if unknown:
+            raise RailenvValueError(
+                f"unknown ProcessingConfig key(s) {unknown}; valid keys: {', '.join(names)}")
+        return cls(**values)
+
+    @classmethod
+    def from_action(cls, action) -> ProcessingConfig:
+        """The settings picked by a MultiDiscrete action (one index per
+        :data:`PROCESSING_FIELDS` entry)."""
+        action = np.asarray(action).ravel()
+        if action.size != len(PROCESSING_FIELDS):
+            raise RailenvValueError(
+                f"processing action has {action.size} entries; expected "
+                f"{len(PROCESSING_FIELDS)} ({', '.join(PROCESSING_FIELDS)})")
+        values = {}
+        for name, index in zip(PROCESSING_FIELDS, action, strict=True):
+            options = PROCESSING_OPTIONS[name]
+            if not 0 <= int(index) < len(options):
+                raise RailenvValueError(
+                    f"processing action entry {name}={int(index)} is out of range "
+                    f"0..{len(options) - 1} (options {options})")
+            value = options[int(index)]
+            values[name] = value.item() if isinstance(value, np.generic) else value
+        return cls(**values)
+
+    def to_action(self) -> np.ndarray:
+        """The MultiDiscrete action of these settings (each value must be one of the options)."""
+        out = []
+        for name in PROCESSING_FIELDS:
+            value, options = getattr(self, name), PROCESSING_OPTIONS[name]
+            if value not in options:
+                raise RailenvValueError(
+                    f"{name}={value!r} is not one of the discrete options {options}")
+            out.append(options.index(value))
+        return np.array(out, dtype=np.int64)
+
+    @classmethod
+    def default_for(cls, vehicle, *, fs_hz: float = 200.0, target_max_hz: float = 30.0,
+                    **overrides) -> ProcessingConfig:
+        """Defaults fitted to ``vehicle``: the smallest band option reaching 1.3 × its highest
+        mode below ``target_max_hz``, and the largest decimation that keeps that band under
+        0.4 × the decimated rate (fewer spectral lines, faster identification)."""
+        f = vehicle.modes().frequencies_hz
+        top = float(f[f < target_max_hz].max()) if np.any(f < target_max_hz) else target_max_hz
+        bands = PROCESSING_OPTIONS["band_max_hz"]
+        band = next((b for b in bands if b >= 1.3 * top), bands[-1])
+        decimation = max((q for q in PROCESSING_OPTIONS["decimation"]
+                          if 0.4 * fs_hz / q >= band), default=1)
+        values = {"band_max_hz": band, "decimation": decimation}
+        values.update(overrides)
+        return cls(**values)
+
+    def as_dict(self) -> dict:
+        return asdict(self)

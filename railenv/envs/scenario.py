@@ -1,0 +1,337 @@
+"""Scenarios: what the environments sample — a true vehicle, a track, a run, noise and faults.
+
+A :class:`ScenarioConfig` describes the distribution; :func:`realise` draws one
+:class:`Scenario` from it for a seed and runs the expensive physics once: the simulated response
+of every DOF (so the acceleration at every candidate site is a matrix product away). Every layout
+evaluated on that scenario reuses it. Realised scenarios are cached per config (a small LRU), so
+an environment that returns to a seed, or a search that scores many layouts on the same seeds,
+simulates each scenario once.
+
+Randomness: one ``numpy.random.Generator`` per scenario, seeded by the scenario seed, drawn in a
+fixed order (vehicle scatter, speed, class, SNR, faults, profile); the measurement noise of an
+evaluation comes from a second stream (:func:`measurement_rng`). Same seed, same scenario, bit
+for bit.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections import OrderedDict
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from railenv.errors import RailenvTypeError, RailenvValueError
+from railenv.faults import ClippingFault, DropoutFault, GainFault, OffsetFault, SpikeFault
+from railenv.sensors import COST_CLASSES, candidate_sites
+from railenv.simulation import Response, required_profile_length_m, simulate
+from railenv.track import FRA, ISO8608, BogsjoCoherence, RationalCoherence, Sussman, synthesize
+from railenv.vehicles import VehicleModel, full_car_17dof, half_car_6dof, half_car_10dof, load
+from railenv.vehicles.parameter_groups import PARAMETER_GROUPS, scaled_vehicle, scatter_factors
+
+VEHICLE_ALIASES = {"6dof": half_car_6dof, "10dof": half_car_10dof, "17dof": full_car_17dof,
+                   "half_car_6dof": half_car_6dof, "half_car_10dof": half_car_10dof,
+                   "full_car_17dof": full_car_17dof}
+PROFILE_FAMILIES = ("sussman", "iso8608", "fra")
+DEFAULT_CLASSES = {"sussman": ("A", "B", "C"), "iso8608": ("A", "B", "C"), "fra": (4, 5, 6)}
+COHERENCE_MODELS = ("bogsjo", "rational", "none")
+SPEED_PROFILES = ("constant", "ramp")
+FAULT_KINDS = ("gain", "offset", "dropout", "clipping", "spikes")
+#: Profile space step of the synthesized track [m] (content up to 2.83 cycles/m).
+PROFILE_DX_M = 0.05
+#: Size of the per-config cache of realised scenarios.
+CACHE_SIZE = 8
+
+
+def resolve_vehicle(vehicle) -> VehicleModel:
+    """A VehicleModel from a preset alias (``"6dof"``, ``"10dof"``, ``"17dof"``, or the preset
+    names), a model, or a TOML path."""
+    if isinstance(vehicle, VehicleModel):
+        return vehicle
+    if isinstance(vehicle, Path) or (isinstance(vehicle, str) and vehicle.endswith(".toml")):
+        return load(vehicle)
+    if isinstance(vehicle, str):
+        if vehicle not in VEHICLE_ALIASES:
+            close = difflib.get_close_matches(vehicle, VEHICLE_ALIASES, n=3, cutoff=0.4)
+            raise RailenvValueError(
+                f"vehicle={vehicle!r} is not a preset; choose one of {sorted(VEHICLE_ALIASES)}"
+                + (f" (close: {', '.join(close)})" if close else "")
+                + ", a VehicleModel or a .toml path")
+        return _preset(vehicle)
+    raise RailenvTypeError(
+        f"vehicle must be a preset name, a VehicleModel or a TOML path, got {type(vehicle)}")
+
+
+_PRESET_CACHE: dict[str, VehicleModel] = {}
+
+
+def _preset(name: str) -> VehicleModel:
+    """One shared model per preset, so per-vehicle caches (sites, modes) are reused."""
+    key = VEHICLE_ALIASES[name].__name__
+    if key not in _PRESET_CACHE:
+        _PRESET_CACHE[key] = VEHICLE_ALIASES[name]()
+    return _PRESET_CACHE[key]
+
+
+def _check_range(name: str, value, lo: float, hi: float) -> tuple[float, float]:
+    try:
+        a, b = (float(value), float(value)) if np.isscalar(value) else map(float, value)
+    except (TypeError, ValueError):
+        raise RailenvValueError(f"{name}={value!r} must be a number or a (min, max) pair") \
+            from None
+    if not (lo <= a <= b <= hi):
+        raise RailenvValueError(f"{name}={value!r} must satisfy {lo} <= min <= max <= {hi}")
+    return a, b
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioConfig:
+    """The distribution scenarios are drawn from.
+
+    Parameters
+    ----------
+    vehicle : str, VehicleModel or path
+        The nominal vehicle the agent knows: ``"6dof"``, ``"10dof"``, ``"17dof"``, a model or a
+        TOML file.
+    parameter_scatter : float or dict group -> float
+        Relative standard deviation of the true vehicle's parameters around the nominal ones,
+        per group of :data:`railenv.vehicles.parameter_groups.PARAMETER_GROUPS` (a float applies
+        to every group); 0 to 0.5. Default 0: the true vehicle is the nominal one.
+    speed_mps : float or (float, float)
+        Constant speed or a uniform range [m/s], within 1–100.
+    speed_profile : {"constant", "ramp"}
+        ``ramp`` accelerates linearly by ``ramp_fraction`` of the drawn speed over the run.
+    ramp_fraction : float
+    profile_family : {"sussman", "iso8608", "fra"}
+    profile_classes : tuple
+        Classes drawn uniformly (default: Sussman/ISO A–C, FRA 4–6).
+    coherence : {"bogsjo", "rational", "none"}
+        L/R coherence of two-rail tracks (Bogsjö with the contact-point distance, or the
+        rational model with Ω_s = 0.438 rad/m); ignored on half cars.
+    duration_s : float
+        Record length [s], 10–3600.
+    fs_hz : float
+        Recording rate [Hz], 20–2000.
+    snr_db : float or (float, float)
+        Sensor SNR range [dB] (thesis eq. 4.1, on total variance), −10 to 80.
+    fault_probabilities : dict kind -> dict site class -> probability
+        Probability that a site of that cost class has that fault in a scenario; kinds
+        :data:`FAULT_KINDS`, classes ``axle_box``, ``bogie``, ``body``.
+    """
+
+    vehicle: object = "17dof"
+    parameter_scatter: object = 0.0
+    speed_mps: object = (20.0, 30.0)
+    speed_profile: str = "constant"
+    ramp_fraction: float = 0.1
+    profile_family: str = "sussman"
+    profile_classes: tuple | None = None
+    coherence: str = "bogsjo"
+    duration_s: float = 300.0
+    fs_hz: float = 200.0
+    snr_db: object = 20.0
+    fault_probabilities: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "vehicle", resolve_vehicle(self.vehicle))
+        scatter = self.parameter_scatter
+        if np.isscalar(scatter):
+            scatter = {g: float(scatter) for g in PARAMETER_GROUPS}
+        if not isinstance(scatter, dict):
+            raise RailenvValueError(
+                f"parameter_scatter={scatter!r} must be a float or a dict group -> std")
+        scatter_factors(scatter, np.random.default_rng(0))  # validates names and ranges
+        object.__setattr__(self, "parameter_scatter", dict(scatter))
+        object.__setattr__(self, "speed_mps", _check_range("speed_mps", self.speed_mps, 1, 100))
+        object.__setattr__(self, "snr_db", _check_range("snr_db", self.snr_db, -10, 80))
+        _choice("speed_profile", self.speed_profile, SPEED_PROFILES)
+        if not 0 <= float(self.ramp_fraction) <= 0.5:
+            raise RailenvValueError(f"ramp_fraction={self.ramp_fraction!r} must be in [0, 0.5]")
+        _choice("profile_family", self.profile_family, PROFILE_FAMILIES)
+        classes = self.profile_classes or DEFAULT_CLASSES[self.profile_family]
+        classes = tuple(classes)
+        for c in classes:
+            try:
+                _spectrum(self.profile_family, c)
+            except (ValueError, TypeError, KeyError) as error:
+                raise RailenvValueError(
+                    f"profile_classes entry {c!r} is not a {self.profile_family} class "
+                    f"({error})") from None
+        object.__setattr__(self, "profile_classes", classes)
+        _choice("coherence", self.coherence, COHERENCE_MODELS)
+        if not 10 <= float(self.duration_s) <= 3600:
+            raise RailenvValueError(f"duration_s={self.duration_s!r} must be in [10, 3600] s")
+        if not 20 <= float(self.fs_hz) <= 2000:
+            raise RailenvValueError(f"fs_hz={self.fs_hz!r} must be in [20, 2000] Hz")
+        probabilities = self.fault_probabilities
+        if not isinstance(probabilities, dict):
+            raise RailenvValueError("fault_probabilities must be a dict kind -> {class: p}")
+        for kind, per_class in probabilities.items():
+            _choice("fault_probabilities kind", kind, FAULT_KINDS)
+            if not isinstance(per_class, dict):
+                raise RailenvValueError(
+                    f"fault_probabilities[{kind!r}] must be a dict site class -> probability")
+            for cls, p in per_class.items():
+                _choice(f"fault_probabilities[{kind!r}] site class", cls, COST_CLASSES)
+                if not 0 <= float(p) <= 1:
+                    raise RailenvValueError(
+                        f"fault_probabilities[{kind!r}][{cls!r}]={p!r} must be in [0, 1]")
+        object.__setattr__(self, "_cache", OrderedDict())
+
+    @classmethod
+    def from_dict(cls, values: dict) -> ScenarioConfig:
+        """Build from a dict; unknown keys raise ValueError listing the valid ones."""
+        return cls(**_checked_keys(cls, values, "ScenarioConfig"))
+
+    @property
+    def two_rails(self) -> bool:
+        return any(c.rail != "centre" for c in self.vehicle.contacts)
+
+
+def _checked_keys(cls, values: dict, what: str) -> dict:
+    if not isinstance(values, dict):
+        raise RailenvTypeError(f"{what} values must be a dict, got {type(values).__name__}")
+    names = [f.name for f in fields(cls)]
+    unknown = [k for k in values if k not in names]
+    if unknown:
+        hints = []
+        for k in unknown:
+            close = difflib.get_close_matches(str(k), names, n=2, cutoff=0.5)
+            hints.append(f"{k!r}" + (f" (did you mean {', '.join(close)}?)" if close else ""))
+        raise RailenvValueError(f"unknown {what} key(s) {'; '.join(hints)}; valid keys: "
+                                f"{', '.join(names)}")
+    return values
+
+
+def _choice(name: str, value, allowed) -> None:
+    if value not in allowed:
+        raise RailenvValueError(f"{name}={value!r}; allowed: {', '.join(map(repr, allowed))}")
+
+
+def _spectrum(family: str, track_class):
+    if family == "sussman":
+        return Sussman(track_class=track_class)
+    if family == "iso8608":
+        return ISO8608(track_class=track_class)
+    return FRA(track_class=int(track_class))
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """One realised scenario.
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+    seed : int
+    nominal, vehicle : VehicleModel
+        The vehicle the agent knows and the true one (scaled by ``scale_factors``).
+    scale_factors : dict group -> float
+    speed_mps : float
+        Mean speed of the run [m/s] (the drawn speed for constant runs).
+    track_class : str or int
+    profile : Profile
+    coherence : Coherence or None
+    snr_db : float
+    faults : dict site name -> tuple of fault objects
+        Faults of every candidate site (a layout gets those of its sites).
+    response : Response
+        Every DOF and rail input, at ``config.fs_hz``.
+    """
+
+    config: ScenarioConfig
+    seed: int
+    nominal: VehicleModel
+    vehicle: VehicleModel
+    scale_factors: dict
+    speed_mps: float
+    track_class: object
+    profile: object
+    coherence: object
+    snr_db: float
+    faults: dict
+    response: Response
+
+    def context(self) -> dict:
+        """What an agent may observe about the run: speed, SNR, duration, fs."""
+        return {"speed_mps": self.speed_mps, "snr_db": self.snr_db,
+                "duration_s": float(self.config.duration_s), "fs_hz": float(self.config.fs_hz)}
+
+
+def _draw_faults(config: ScenarioConfig, nominal: VehicleModel, rng: np.random.Generator,
+                 duration_s: float) -> dict:
+    faults: dict[str, tuple] = {}
+    for site in candidate_sites(nominal):
+        found = []
+        for kind in FAULT_KINDS:
+            p = float(config.fault_probabilities.get(kind, {}).get(site.cost_class, 0.0))
+            u = rng.random()
+            if u >= p:
+                continue
+            if kind == "gain":
+                found.append(GainFault(site.name, float(rng.uniform(0.2, 0.6))))
+            elif kind == "offset":
+                found.append(OffsetFault(site.name, float(rng.uniform(-0.5, 0.5)),
+                                         float(rng.uniform(-1e-3, 1e-3))))
+            elif kind == "dropout":
+                length = float(rng.uniform(0.05, 0.2)) * duration_s
+                found.append(DropoutFault(site.name, float(rng.uniform(0, duration_s - length)),
+                                          length))
+            elif kind == "clipping":
+                found.append(ClippingFault(site.name, float(rng.uniform(0.5, 2.0))))
+            else:
+                found.append(SpikeFault(site.name, float(rng.uniform(0.05, 0.5)),
+                                        float(rng.uniform(5.0, 20.0))))
+        if found:
+            faults[site.name] = tuple(found)
+    return faults
+
+
+def realise(config: ScenarioConfig, seed: int) -> Scenario:
+    """Draw scenario ``seed`` of ``config`` and simulate it (cached per config)."""
+    if not isinstance(seed, int | np.integer) or seed < 0:
+        raise RailenvValueError(f"seed={seed!r} must be a non-negative integer")
+    seed = int(seed)
+    cache: OrderedDict = config._cache
+    if seed in cache:
+        cache.move_to_end(seed)
+        return cache[seed]
+    rng = np.random.default_rng([seed, 0x5CE7])
+    nominal = config.vehicle
+    factors = scatter_factors(config.parameter_scatter, rng)
+    vehicle = scaled_vehicle(nominal, factors) if factors else nominal
+    speed = float(rng.uniform(*config.speed_mps))
+    track_class = config.profile_classes[int(rng.integers(len(config.profile_classes)))]
+    snr = float(rng.uniform(*config.snr_db))
+    duration, fs = float(config.duration_s), float(config.fs_hz)
+    faults = _draw_faults(config, nominal, rng, duration)
+    coherence = None
+    if config.two_rails and config.coherence != "none":
+        half_gauge = max(abs(c.y_m) for c in nominal.contacts)
+        coherence = BogsjoCoherence(2 * half_gauge) if config.coherence == "bogsjo" \
+            else RationalCoherence()
+    spectrum = _spectrum(config.profile_family, track_class)
+    v_max = speed * (1 + config.ramp_fraction) if config.speed_profile == "ramp" else speed
+    length = required_profile_length_m(nominal, v_max, duration) + 50.0
+    profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence, rng=rng)
+    if config.speed_profile == "ramp":
+        n = round(duration * fs)
+        history = speed * (1 + config.ramp_fraction * np.arange(n) / max(n - 1, 1))
+        response = simulate(vehicle, profile, history, duration, fs)
+        mean_speed = float(history.mean())
+    else:
+        response = simulate(vehicle, profile, speed, duration, fs)
+        mean_speed = speed
+    scenario = Scenario(config, seed, nominal, vehicle, factors, mean_speed, track_class,
+                        profile, coherence, snr, faults, response)
+    cache[seed] = scenario
+    while len(cache) > CACHE_SIZE:
+        cache.popitem(last=False)
+    return scenario
+
+
+def measurement_rng(seed: int) -> np.random.Generator:
+    """The generator of the measurement noise of scenario ``seed`` (independent of the
+    scenario's own stream, identical for every layout evaluated on it)."""
+    return np.random.default_rng([int(seed), 0x4E01])
