@@ -5,6 +5,7 @@ Core modules use numpy and scipy only. See ``DESIGN.md`` in the shared notes for
 """
 
 from railenv import faults, sensors, track, vehicles
+from railenv._registration import ENV_IDS, register_envs
 from railenv.measurement import ChannelInfo, Recording, RecordingTruth, measure
 from railenv.modal import ModalResult, modal_analysis, modal_receptance
 from railenv.output_psd import output_psd
@@ -12,6 +13,7 @@ from railenv.sensors import Layout, candidate_sites
 from railenv.simulation import Response, required_profile_length_m, simulate
 
 __all__ = [
+    "ENV_IDS",
     "ChannelInfo",
     "Layout",
     "ModalResult",
@@ -31,3 +33,5 @@ __all__ = [
     "vehicles",
 ]
 __version__ = "0.1.0"
+
+register_envs()

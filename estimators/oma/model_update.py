@@ -85,20 +85,18 @@ class ModelUpdate:
     info: dict = field(default_factory=dict)
 
 
-def _nnls_projection(columns: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Non-negative coefficients of ``columns`` (n_res, n_lin) best fitting ``target``.
+def _nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """min ‖Ax − y‖ over x ≥ 0 from the normal equations AᵀA = ``gram``, Aᵀy = ``rhs``.
 
-    Solved on the (n_lin × n_lin) normal equations: with AᵀA = R Rᵀ (Cholesky), min ‖Ax − y‖
-    over x ≥ 0 equals min ‖Rᵀx − R⁻¹Aᵀy‖ over x ≥ 0 up to a constant.
+    With the columns scaled to unit norm and AᵀA = L Lᵀ (Cholesky), the problem equals
+    min ‖Lᵀx − L⁻¹Aᵀy‖ over x ≥ 0 up to a constant.
     """
-    col_scale = np.linalg.norm(columns, axis=0)
-    col_scale[col_scale == 0] = 1.0
-    a = columns / col_scale
-    gram = a.T @ a
-    gram[np.diag_indices_from(gram)] += 1e-12 * np.trace(gram)
-    lower = np.linalg.cholesky(gram)
-    rhs = scipy.linalg.solve_triangular(lower, a.T @ target, lower=True)
-    coef, _ = scipy.optimize.nnls(lower.T, rhs)
+    col_scale = np.sqrt(np.clip(np.diag(gram), 1e-300, None))
+    g = gram / np.outer(col_scale, col_scale)
+    g[np.diag_indices_from(g)] += 1e-12
+    lower = np.linalg.cholesky(g)
+    b = scipy.linalg.solve_triangular(lower, rhs / col_scale, lower=True)
+    coef, _ = scipy.optimize.nnls(lower.T, b)
     return coef / col_scale
 
 
@@ -175,36 +173,51 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
         raise EstimatorValueError("the measured auto-spectra must be > 0 in the band")
     scale = np.sqrt(diag[:, :, None] * diag[:, None, :])
     iu = np.triu_indices(n_ch)
+    diagonal_pairs = np.nonzero(iu[0] == iu[1])[0]  # position of (i, i) in the triangle
     target = (g / scale)[:, iu[0], iu[1]]
-    target = np.concatenate([target.real.ravel(), target.imag.ravel()])
-    # the noise columns: unit PSD on channel i's auto-spectrum, normalised
-    noise_cols = np.zeros((f.size, iu[0].size, n_ch))
-    for k, (i, j) in enumerate(zip(*iu, strict=True)):
-        if i == j:
-            noise_cols[:, k, i] = 1.0 / scale[:, i, i]
-    noise_cols = np.concatenate([noise_cols.reshape(-1, n_ch), np.zeros((f.size * iu[0].size,
-                                                                         n_ch))])
+    # noise column i: 1/scale_ii on the real part of entry (i, i), zero elsewhere
+    noise = 1.0 / diag
     n_groups = len(split.groups)
     jw = 1j * w
     counter = {"n": 0}
+    n_dof = nominal.n_dof
 
     def shape_term(theta):
+        """Normalised model entries H_y W H_yᴴ/(f² + f₀²), shape (n_f, n_pairs), complex."""
         s = np.ones(n_groups)
         s[fitted] = np.exp(theta[:-1])
         m, cc, k, t1, t2 = split.assemble(s)
-        dyn = k[None] - (w**2)[:, None, None] * m[None] + jw[:, None, None] * cc[None]
-        rhs = t2[None] + jw[:, None, None] * t1[None]
-        h = gain[:, None, None] * (c[None] @ np.linalg.solve(dyn, rhs) + e[None])
+        m_inv_k, m_inv_c = np.linalg.solve(m, k), np.linalg.solve(m, cc)
+        a_state = np.block([[np.zeros((n_dof, n_dof)), np.eye(n_dof)], [-m_inv_k, -m_inv_c]])
+        lam, vec = np.linalg.eig(a_state)
+        vec_inv = np.linalg.inv(vec)
+        p2 = vec_inv[:, n_dof:] @ np.linalg.solve(m, t2)  # (2n, n_c)
+        p1 = vec_inv[:, n_dof:] @ np.linalg.solve(m, t1)
+        phi = c @ vec[:n_dof]  # (n_ch, 2n)
+        resolvent = 1.0 / (jw[:, None] - lam[None, :])  # (n_f, 2n)
+        participation = p2[None] + jw[:, None, None] * p1[None]  # (n_f, 2n, n_c)
+        h = np.einsum("or,fr,frc->foc", phi, resolvent, participation, optimize=True)
+        h = gain[:, None, None] * (h + e[None])
         source = 1.0 / (f**2 + np.exp(theta[-1]) ** 2)
         p = source[:, None, None] * (h @ structure @ np.conj(np.swapaxes(h, 1, 2)))
-        p = (p / scale)[:, iu[0], iu[1]]
-        return np.concatenate([p.real.ravel(), p.imag.ravel()])
+        return (p / scale)[:, iu[0], iu[1]]
 
     def solve_linear(theta):
+        """(a, σ²) by non-negative least squares on the structured columns, and the
+        residual as a real vector."""
         counter["n"] += 1
-        columns = np.column_stack([shape_term(theta), noise_cols])
-        coef = _nnls_projection(columns, target)
-        return coef, target - columns @ coef
+        p = shape_term(theta)
+        p_diag = p[:, diagonal_pairs].real  # (n_f, n_ch)
+        gram = np.empty((n_ch + 1, n_ch + 1))
+        gram[0, 0] = np.sum(np.abs(p) ** 2)
+        gram[0, 1:] = gram[1:, 0] = np.sum(p_diag * noise, axis=0)
+        gram[1:, 1:] = np.diag(np.sum(noise**2, axis=0))
+        rhs = np.concatenate([[np.sum((np.conj(p) * target).real)],
+                              np.sum(target[:, diagonal_pairs].real * noise, axis=0)])
+        coef = _nnls_normal(gram, rhs)
+        r = target - coef[0] * p
+        r[:, diagonal_pairs] -= coef[1:][None, :] * noise
+        return coef, np.concatenate([r.real.ravel(), r.imag.ravel()])
 
     def residual(theta):
         return solve_linear(theta)[1]
@@ -218,7 +231,7 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     n_res, n_par = r.size, result.x.size + coef.size
     sigma2 = float(r @ r) / max(n_res - n_par, 1)
     jtj = result.jac.T @ result.jac
-    cov = sigma2 * np.linalg.pinv(jtj)
+    cov = sigma2 * np.linalg.pinv(jtj, rcond=1e-9, hermitian=True)
     theta_std = np.sqrt(np.clip(np.diag(cov), 0, None))
     scales_fit = np.ones(n_groups)
     scales_fit[fitted] = np.exp(result.x[:-1])

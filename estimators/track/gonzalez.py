@@ -116,5 +116,7 @@ def gonzalez_extract(calibration: GonzalezCalibration, spectra: SpectralMatrix,
         )
     with np.errstate(divide="ignore", invalid="ignore"):
         per_channel = np.where(calibration.transfer > 0, auto / calibration.transfer, np.nan)
-    return ProfilePSDEstimate(spectra.f_hz, np.nanmedian(per_channel, axis=1),
-                              calibration.speed_mps, per_channel)
+    psd = np.full(per_channel.shape[0], np.nan)
+    covered = np.isfinite(per_channel).any(axis=1)  # lines where some channel is calibrated
+    psd[covered] = np.nanmedian(per_channel[covered], axis=1)
+    return ProfilePSDEstimate(spectra.f_hz, psd, calibration.speed_mps, per_channel)

@@ -68,7 +68,7 @@ class Evaluation:
     seed: int = -1
 
 
-def _as_layout(layout, vehicle) -> Layout:
+def as_layout(layout, vehicle) -> Layout:
     if isinstance(layout, Layout):
         return layout.validate(vehicle)
     if isinstance(layout, str):
@@ -170,7 +170,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
     config = score or ScoreConfig()
     if not isinstance(processing, ProcessingConfig):
         raise RailenvTypeError(f"processing must be a ProcessingConfig, got {type(processing)}")
-    layout = _as_layout(layout, scenario.nominal)
+    layout = as_layout(layout, scenario.nominal)
     faults = [f for site in layout.sites for f in scenario.faults.get(site, ())]
     recording = measure(scenario.response, layout, snr_db=scenario.snr_db, faults=faults,
                         rng=measurement_rng(scenario.seed))
@@ -180,7 +180,8 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
     target = truth.modes.frequencies_hz < config.target_max_hz
     f_ref = truth.modes.frequencies_hz[target]
     z_ref = truth.modes.damping_ratios[target]
-    shapes_ref = truth.mode_shapes[:, target]
+    used = [recording.channel_names.index(c) for c in result.channels_used]
+    shapes_ref = truth.mode_shapes[np.ix_(used, np.flatnonzero(target))]
     modal = result.modal
     pairing = pair_modes(f_ref, shapes_ref, modal.frequencies_hz, modal.shapes,
                          min_mac=config.min_mac, max_relative_df=config.max_pair_df)
@@ -246,7 +247,7 @@ def evaluate(layout, processing: ProcessingConfig | None = None,
     """
     scenario = scenario or ScenarioConfig()
     processing = processing or ProcessingConfig()
-    layout = _as_layout(layout, scenario.vehicle)
+    layout = as_layout(layout, scenario.vehicle)
     evaluations = tuple(evaluate_on(layout, processing, realise(scenario, s), score)
                         for s in _check_seeds(seeds))
     per_seed = pd.DataFrame([{"seed": e.seed, **e.score_terms} for e in evaluations])
@@ -258,13 +259,20 @@ def evaluate_batch(layouts, processing: ProcessingConfig | None = None,
                    scenario: ScenarioConfig | None = None, *, seeds,
                    score: ScoreConfig | None = None) -> pd.DataFrame:
     """Score many layouts on the same seeds: one row per layout with the mean of every
-    component (scenarios are simulated once and shared)."""
+    component. Seeds are the outer loop, so each scenario is simulated once and every layout
+    is measured on it while it is in the cache."""
     scenario = scenario or ScenarioConfig()
     processing = processing or ProcessingConfig()
     seeds = _check_seeds(seeds)
+    layouts = [as_layout(layout, scenario.vehicle) for layout in layouts]
+    terms: list[list[dict]] = [[] for _ in layouts]
+    for seed in seeds:
+        realised = realise(scenario, seed)
+        for k, layout in enumerate(layouts):
+            terms[k].append(evaluate_on(layout, processing, realised, score).score_terms)
     rows = []
-    for layout in layouts:
-        summary = evaluate(layout, processing, scenario, seeds=seeds, score=score)
-        rows.append({"layout": summary.layout.name, "sites": ",".join(summary.layout.sites),
-                     "n_sensors": len(summary.layout), **summary.score_terms})
+    for layout, per_seed in zip(layouts, terms, strict=True):
+        means = pd.DataFrame(per_seed).mean().to_dict()
+        rows.append({"layout": layout.name, "sites": ",".join(layout.sites),
+                     "n_sensors": len(layout), **means})
     return pd.DataFrame(rows)

@@ -15,11 +15,13 @@ from estimators.errors import EstimatorValueError
 from estimators.oma import CorrelatedInputs, plscf, select_modes, ssi_cov
 from estimators.oma.model_update import update_model
 from estimators.oma.selection import ModalEstimate
+from estimators.screening import screen_channels
 from estimators.spectra import SpectralMatrix, csd_matrix
 from estimators.track import axle_box_profile, frf_inversion
-from estimators.track.gonzalez import GonzalezCalibration, gonzalez_extract
+from estimators.track.gonzalez import GonzalezCalibration, ProfilePSDEstimate, gonzalez_extract
 from railenv.antialias import spectral_decimate
 from railenv.envs.processing import ProcessingConfig
+from railenv.measurement import Recording
 from railenv.sensors import candidate_sites
 from railenv.track.input_psd import input_structure
 
@@ -46,6 +48,8 @@ class Identification:
         Why an estimate is missing or partial (``"modal"``, ``"track"``).
     stabilisation : Stabilisation or None
         The stabilisation diagram of the OMA methods (None for model updating).
+    channels_used : tuple of str
+        Channels that passed screening (:func:`estimators.screening.screen_channels`).
     """
 
     spectra: SpectralMatrix
@@ -55,6 +59,7 @@ class Identification:
     track: object
     messages: dict = field(default_factory=dict)
     stabilisation: object = None
+    channels_used: tuple = ()
 
 
 def _empty_modal(n_ch: int, method: str, message: str) -> ModalEstimate:
@@ -88,21 +93,40 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
         Speed of the Gonzalez calibration (default: the run's mean measured speed).
     """
     speed = float(np.mean(recording.speed_mps))
+    messages: dict[str, str] = {}
+    screen = screen_channels(recording.data, recording.fs_hz)
+    names = recording.channel_names
+    if screen.n_rejected:
+        messages["screening"] = "; ".join(f"{names[j]} excluded ({why})"
+                                          for j, why in screen.reasons.items())
+    if not screen.ok.any():
+        why = "every channel failed screening"
+        modal = _empty_modal(0, processing.oma_method, why)
+        return Identification(None, recording.fs_hz, (BAND_MIN_HZ, BAND_MIN_HZ), modal, None,
+                              {**messages, "modal": why, "track": why}, None, ())
+    if screen.n_rejected:
+        keep = np.flatnonzero(screen.ok)
+        recording = Recording(recording.data[:, keep], recording.fs_hz,
+                              tuple(recording.channels[j] for j in keep), recording.speed_mps)
     q = processing.decimation
     x = spectral_decimate(recording.data, q) if q > 1 else recording.data
     fs = recording.fs_hz / q
     band = (BAND_MIN_HZ, min(processing.band_max_hz, FLAT_FRACTION * fs))
-    messages: dict[str, str] = {}
     spectra = _spectra(x, fs, processing)
     catalogue = candidate_sites(nominal)
     c_dof, c_rail = catalogue.observation_matrices(recording.channel_names)
     n_ch = x.shape[1]
     stabilisation = None
+    update = None
     method = processing.oma_method
+
+    def run_update():
+        return update_model(spectra, nominal, speed, c_dof, rail_observation=c_rail,
+                            coherence=coherence, band_hz=band)
+
     try:
         if method == "model_update":
-            update = update_model(spectra, nominal, speed, c_dof, rail_observation=c_rail,
-                                  coherence=coherence, band_hz=band)
+            update = run_update()
             modal = update.modal
         else:
             orders = list(range(4, processing.max_order + 1, 2))
@@ -120,11 +144,19 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
         modal = _empty_modal(n_ch, method, f"{method} failed: {error}")
     if modal.message:
         messages["modal"] = modal.message
-    track, track_message = _track(recording, processing, nominal, coherence, spectra, speed,
-                                  calibration_speed_mps, c_dof, c_rail)
+    if processing.track_estimator == "source_fit":
+        try:
+            update = update or run_update()
+            track, track_message = source_fit_profile(update, speed, fs), ""
+        except EstimatorValueError as error:
+            track, track_message = None, f"source_fit: {error}"
+    else:
+        track, track_message = _track(recording, processing, nominal, coherence, spectra,
+                                      speed, calibration_speed_mps, c_dof, c_rail)
     if track_message:
         messages["track"] = track_message
-    return Identification(spectra, fs, band, modal, track, messages, stabilisation)
+    return Identification(spectra, fs, band, modal, track, messages, stabilisation,
+                          recording.channel_names)
 
 
 def _track(recording, processing, nominal, coherence, spectra, speed, calibration_speed,
@@ -140,6 +172,18 @@ def _track(recording, processing, nominal, coherence, spectra, speed, calibratio
             spectra), ""
     except EstimatorValueError as error:
         return None, f"{kind}: {error}"
+
+
+#: Lines of the analytic profile PSD of ``source_fit`` (log-spaced) [Hz].
+_SOURCE_FIT_LINES = 400
+
+
+def source_fit_profile(update, speed_mps: float, fs_hz: float) -> ProfilePSDEstimate:
+    """The profile PSD of the input fitted by model updating, G_d(f) = a/(f² + f₀²) [m²/Hz]
+    (the source pole of the thesis, Tables 4.2, 4.6, 4.10), on log-spaced lines up to fs/2."""
+    f = np.geomspace(1e-3 * speed_mps, fs_hz / 2, _SOURCE_FIT_LINES)
+    psd = update.source_level / (f**2 + update.source_f0_hz**2)
+    return ProfilePSDEstimate(f, psd, float(speed_mps))
 
 
 def gonzalez_model_calibration(f_hz, nominal, speed_mps, c_dof, c_rail,

@@ -16,7 +16,7 @@ from railenv.errors import RailenvValueError
 OMA_METHODS = ("model_update", "ssi_cov", "plscf_classic", "plscf_correlated",
                "plscf_lag_offset")
 SPECTRAL_METHODS = ("welch", "correlogram")
-TRACK_ESTIMATORS = ("axle_box", "gonzalez", "frf_inversion")
+TRACK_ESTIMATORS = ("source_fit", "axle_box", "gonzalez", "frf_inversion")
 
 #: The discrete choices of each setting (the MultiDiscrete action, one entry per field).
 PROCESSING_OPTIONS: dict[str, tuple] = {
@@ -50,7 +50,8 @@ class ProcessingConfig:
         (the window falls to e^−exp_window at the last lag); its added damping is removed by
         the estimators. 0: no window. Ignored by Welch.
     oma_method : one of :data:`OMA_METHODS`
-        ``model_update`` (grey-box update of the nominal vehicle, :mod:`estimators.oma.model_update`),
+        ``model_update`` (grey-box update of the nominal vehicle,
+        :mod:`estimators.oma.model_update`),
         ``ssi_cov`` (classic SSI on the time series), ``plscf_classic`` (eq. 2.84),
         ``plscf_correlated`` (the modulated model of eq. 2.88) or ``plscf_lag_offset``
         (half spectra from correlations beyond the largest axle delay).
@@ -62,17 +63,22 @@ class ProcessingConfig:
     decimation : int
         Integer decimation before identification (1, 2, 4, ...).
     track_estimator : one of :data:`TRACK_ESTIMATORS`
+        ``source_fit``: the profile PSD a/(f² + f₀²) fitted by model updating together with a
+        white-noise floor per channel (robust to sensor noise; Sussman-shaped);
+        ``axle_box``: double integration of the axle-box channels to profiles in space;
+        ``gonzalez``: G_out/H_t with H_t from the nominal model at the calibration speed;
+        ``frf_inversion``: per-line least squares of eq. 3.21 with the nominal model.
     """
 
     spectral_method: str = "welch"
-    segment_length: int = 512
+    segment_length: int = 1024
     overlap: float = 0.5
     exp_window: float = 0.0
     oma_method: str = "model_update"
     max_order: int = 24
     band_max_hz: float = 25.0
     decimation: int = 4
-    track_estimator: str = "axle_box"
+    track_estimator: str = "source_fit"
 
     def __post_init__(self) -> None:
         for name, allowed in (("spectral_method", SPECTRAL_METHODS),

@@ -40,6 +40,9 @@ SPEED_PROFILES = ("constant", "ramp")
 FAULT_KINDS = ("gain", "offset", "dropout", "clipping", "spikes")
 #: Profile space step of the synthesized track [m] (content up to 2.83 cycles/m).
 PROFILE_DX_M = 0.05
+#: Wavenumber band of the synthesized track [cycles/m]: 200 m (the longest EN 13848 D3
+#: wavelength, alignment) to 0.35 m, so every scored band has its full content.
+PROFILE_N_BAND = (1.0 / 200.0, 2.83)
 #: Size of the per-config cache of realised scenarios.
 CACHE_SIZE = 8
 
@@ -314,7 +317,8 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
     spectrum = _spectrum(config.profile_family, track_class)
     v_max = speed * (1 + config.ramp_fraction) if config.speed_profile == "ramp" else speed
     length = required_profile_length_m(nominal, v_max, duration) + 50.0
-    profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence, rng=rng)
+    profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence,
+                         n_band=PROFILE_N_BAND, rng=rng)
     if config.speed_profile == "ramp":
         n = round(duration * fs)
         history = speed * (1 + config.ramp_fraction * np.arange(n) / max(n - 1, 1))

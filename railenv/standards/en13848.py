@@ -79,6 +79,10 @@ def band_filter(signal: object, dx_m: float, band: str,
         Butterworth order per pass (the forward-backward filter has twice that).
     """
     x = _signal("signal", signal)
+    return scipy.signal.sosfiltfilt(_band_sos(dx_m, band, component, order), x)
+
+
+def _band_sos(dx_m: float, band: str, component: str, order: int = 4) -> np.ndarray:
     dx = check_positive("dx_m", dx_m)
     lam_min, lam_max = band_edges(band, component)
     nyquist = 0.5 / dx
@@ -87,9 +91,8 @@ def band_filter(signal: object, dx_m: float, band: str,
             f"dx_m={dx_m!r} is too coarse for band {band} (λ_min = {lam_min} m needs dx < "
             f"{lam_min / 2} m)"
         )
-    sos = scipy.signal.butter(order, [1.0 / lam_max, 1.0 / lam_min], btype="bandpass",
-                              fs=1.0 / dx, output="sos")
-    return scipy.signal.sosfiltfilt(sos, x)
+    return scipy.signal.butter(order, [1.0 / lam_max, 1.0 / lam_min], btype="bandpass",
+                               fs=1.0 / dx, output="sos")
 
 
 def section_std(signal: object, dx_m: float, section_m: float = 200.0) -> pd.DataFrame:
@@ -140,6 +143,27 @@ def _moving_mean(x: np.ndarray, n: int) -> np.ndarray:
     return np.convolve(padded, kernel, mode="valid")
 
 
+def _welch_pair(x: np.ndarray, y: np.ndarray, fs: float, nperseg: int):
+    """(f, G_xx, G_yy, G_xy) by Welch's method with a Hann window, 50 % overlap and mean
+    removal per segment — ``scipy.signal.welch``/``csd`` defaults, with one FFT per segment
+    and signal. G_xy = E[X* Y] (scipy's convention: the transfer function is G_xy/G_xx)."""
+    step = nperseg // 2
+    starts = np.arange(0, x.size - nperseg + 1, step)
+    window = scipy.signal.get_window("hann", nperseg)
+    idx = starts[:, None] + np.arange(nperseg)[None, :]
+    segments = np.stack([x[idx], y[idx]])  # (2, n_seg, nperseg)
+    segments = segments - segments.mean(axis=2, keepdims=True)
+    spectra = np.fft.rfft(segments * window, axis=2)
+    scale = 1.0 / (fs * np.sum(window**2))
+    gxx = np.mean(np.abs(spectra[0]) ** 2, axis=0) * scale
+    gyy = np.mean(np.abs(spectra[1]) ** 2, axis=0) * scale
+    gxy = np.mean(np.conj(spectra[0]) * spectra[1], axis=0) * scale
+    one_sided = np.ones(gxx.size)
+    one_sided[1:-1 if nperseg % 2 == 0 else None] = 2.0
+    return (np.fft.rfftfreq(nperseg, 1.0 / fs), gxx * one_sided, gyy * one_sided,
+            gxy * one_sided)
+
+
 def compare(reference: object, test: object, dx_m: float, component: str = "longitudinal_level",
             tolerance: str = "repeatability", *, bands=("D1", "D2", "D3")) -> pd.DataFrame:
     """Frequency-domain comparison of two profile records per EN 13848 band.
@@ -177,7 +201,8 @@ def compare(reference: object, test: object, dx_m: float, component: str = "long
         limits = TOLERANCES[tolerance][component].get(band)
         row["H_tolerance_pct"] = 100 * limits[0] if limits else np.nan
         row["coherence_min_required"] = limits[1] if limits else np.nan
-        xf, yf = band_filter(x, dx, band, component), band_filter(y, dx, band, component)
+        xf, yf = scipy.signal.sosfiltfilt(_band_sos(dx, band, component), np.stack([x, y]),
+                                          axis=-1)
         row["rms_reference_m"], row["rms_test_m"] = float(xf.std()), float(yf.std())
         row["rms_ratio"] = row["rms_test_m"] / row["rms_reference_m"]
         if n_avg < MIN_AVERAGES:
@@ -188,9 +213,7 @@ def compare(reference: object, test: object, dx_m: float, component: str = "long
                                 f"× {nperseg * dx:.0f} m)"})
             rows.append(row)
             continue
-        f, gxy = scipy.signal.csd(x, y, fs=1.0 / dx, nperseg=nperseg)
-        _, gxx = scipy.signal.welch(x, fs=1.0 / dx, nperseg=nperseg)
-        _, gyy = scipy.signal.welch(y, fs=1.0 / dx, nperseg=nperseg)
+        f, gxx, gyy, gxy = _welch_pair(x, y, 1.0 / dx, nperseg)
         sel = (f >= 1.0 / lam_max) & (f <= 1.0 / lam_min)
         h = gxy[sel] / gxx[sel]
         gamma2 = np.abs(gxy[sel]) ** 2 / (gxx[sel] * gyy[sel])

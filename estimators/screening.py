@@ -1,0 +1,89 @@
+"""Channel screening: find channels whose data show a detectable sensor fault.
+
+Checks per channel (x of shape (n_samples, n_channels)):
+
+* ``missing`` — any NaN or inf sample;
+* ``dropout`` — a run of identical consecutive samples lasting at least ``min_flat_s`` (a live
+  accelerometer on a running vehicle never reads exactly the same value for long);
+* ``spikes`` — samples further than ``spike_sigmas`` robust standard deviations
+  (1.4826 × MAD) from the median (Gaussian-like vibration essentially never reaches 10 σ);
+* ``clipping`` — at least ``clip_fraction`` of the samples at the channel's extreme value.
+
+Gain errors (thesis 5.5, sensor Z12) are not detectable from one channel alone; they need a
+redundant sensor on the same rail (:func:`railenv.standards.en13848.live_validation`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from estimators.errors import EstimatorValueError
+
+ROBUST_SIGMA = 1.4826  # MAD → standard deviation for Gaussian data
+
+
+@dataclass(frozen=True)
+class ChannelScreen:
+    """Result of :func:`screen_channels`.
+
+    Attributes
+    ----------
+    ok : ndarray of bool, shape (n_channels,)
+    reasons : dict int -> str
+        Why each rejected channel was rejected.
+    """
+
+    ok: np.ndarray
+    reasons: dict = field(default_factory=dict)
+
+    @property
+    def n_rejected(self) -> int:
+        return int((~self.ok).sum())
+
+
+def _longest_flat_run(x: np.ndarray) -> int:
+    same = np.concatenate([[False], x[1:] == x[:-1], [False]])
+    edges = np.flatnonzero(np.diff(same.astype(np.int8)))
+    if edges.size == 0:
+        return 1
+    return int(np.max(edges[1::2] - edges[::2])) + 1
+
+
+def screen_channels(x: object, fs_hz: float, *, min_flat_s: float = 0.5,
+                    spike_sigmas: float = 10.0, clip_fraction: float = 1e-3) -> ChannelScreen:
+    """Flag channels with missing samples, dropouts, spikes or clipping (module docstring)."""
+    data = np.asarray(x, dtype=float)
+    if data.ndim != 2:
+        raise EstimatorValueError(f"x has shape {data.shape}; expected (n_samples, n_channels)")
+    if not fs_hz > 0:
+        raise EstimatorValueError(f"fs_hz={fs_hz!r} must be > 0")
+    n, n_ch = data.shape
+    ok = np.ones(n_ch, dtype=bool)
+    reasons: dict[int, str] = {}
+    min_flat = max(2, round(min_flat_s * fs_hz))
+    for j in range(n_ch):
+        col = data[:, j]
+        finite = np.isfinite(col)
+        if not finite.all():
+            ok[j], reasons[j] = False, f"missing: {int((~finite).sum())} non-finite samples"
+            continue
+        run = _longest_flat_run(col)
+        if run >= min_flat:
+            ok[j], reasons[j] = False, f"dropout: {run / fs_hz:.2f} s of a constant value"
+            continue
+        median = np.median(col)
+        sigma = ROBUST_SIGMA * np.median(np.abs(col - median))
+        if sigma > 0:
+            n_spikes = int(np.sum(np.abs(col - median) > spike_sigmas * sigma))
+            if n_spikes:
+                ok[j], reasons[j] = False, (f"spikes: {n_spikes} samples beyond "
+                                            f"{spike_sigmas:g} robust σ")
+                continue
+        peak = np.max(np.abs(col))
+        if peak > 0:
+            at_peak = int(np.sum(np.abs(col) >= peak * (1 - 1e-9)))
+            if at_peak >= max(3, clip_fraction * n):
+                ok[j], reasons[j] = False, f"clipping: {at_peak} samples at ±{peak:.3g}"
+    return ChannelScreen(ok, reasons)

@@ -1,0 +1,232 @@
+"""Shared parts of the railenv environments: configuration kwargs, scenario draws, placement
+bookkeeping, the terminal evaluation and rendering."""
+
+from __future__ import annotations
+
+import itertools
+import weakref
+from collections.abc import Sequence
+from typing import ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from railenv.envs.evaluate import Evaluation, evaluate_on
+from railenv.envs.processing import ProcessingConfig
+from railenv.envs.scenario import Scenario, ScenarioConfig, realise, resolve_vehicle
+from railenv.envs.scoring import ScoreConfig
+from railenv.errors import RailenvTypeError, RailenvValueError
+from railenv.sensors import Layout, candidate_sites
+
+#: Bounds of the scenario context in the observation: speed [m/s], SNR [dB], duration [s],
+#: fs [Hz].
+CONTEXT_LOW = np.array([0.0, -10.0, 0.0, 0.0], dtype=np.float32)
+CONTEXT_HIGH = np.array([100.0, 80.0, 3600.0, 2000.0], dtype=np.float32)
+SCENARIO_SEED_RANGE = 2**31 - 1
+
+
+class _MaskedSampling:
+    """Mixin: ``sample()`` without a mask draws from the env's current ``action_masks()``.
+
+    Random agents and checkers that call ``action_space.sample()`` (Gymnasium's and SB3's
+    env checkers, ``gymnasium.make_vec`` smoke runs) then act validly, while a masked action
+    given to ``step`` still raises. The env is held by a weak reference, dropped when the
+    space is pickled (a pickled copy samples unmasked, like the plain space).
+    """
+
+    _env_ref = None
+
+    def attach(self, env) -> None:
+        self._env_ref = weakref.ref(env)
+
+    def _current_mask(self):
+        env = self._env_ref() if self._env_ref is not None else None
+        return None if env is None else env.action_masks()
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_env_ref"] = None
+        return state
+
+
+class MaskedDiscrete(_MaskedSampling, spaces.Discrete):
+    """``Discrete`` whose default ``sample()`` respects the env's action mask."""
+
+    def sample(self, mask=None, probability=None):
+        if mask is None and probability is None:
+            current = self._current_mask()
+            if current is not None and current.any():
+                mask = current.astype(np.int8)
+        return super().sample(mask=mask, probability=probability)
+
+
+class MaskedMultiDiscrete(_MaskedSampling, spaces.MultiDiscrete):
+    """``MultiDiscrete`` (1-D) whose default ``sample()`` respects the env's per-field masks
+    (given flattened, MaskablePPO's format)."""
+
+    def sample(self, mask=None, probability=None):
+        if mask is None and probability is None:
+            current = self._current_mask()
+            if current is not None:
+                bounds = np.cumsum([0, *self.nvec.tolist()])
+                mask = tuple(current[a:b].astype(np.int8) for a, b in itertools.pairwise(bounds))
+        return super().sample(mask=mask, probability=probability)
+
+
+#: What the environments draw unless told otherwise (on top of the ScenarioConfig defaults):
+#: the true vehicle scattered 15 % around the nominal one (with no scatter, grey-box
+#: identification starts at the answer), SNR 10-30 dB, and per site a 5 % chance each of a
+#: dropout and of spikes (faults the screening can detect, so redundancy pays).
+ENV_SCENARIO_DEFAULTS = {
+    "parameter_scatter": 0.15,
+    "snr_db": (10.0, 30.0),
+    "fault_probabilities": {kind: dict.fromkeys(("axle_box", "bogie", "body"), 0.05)
+                            for kind in ("dropout", "spikes")},
+}
+
+
+def scenario_config(vehicle, scenario) -> ScenarioConfig:
+    """A ScenarioConfig from the ``scenario`` kwarg (None, a dict or a config). For None or a
+    dict, ``vehicle`` and :data:`ENV_SCENARIO_DEFAULTS` fill in what the dict does not give."""
+    if scenario is None:
+        scenario = {}
+    if isinstance(scenario, dict):
+        values = {"vehicle": resolve_vehicle(vehicle), **ENV_SCENARIO_DEFAULTS, **scenario}
+        return ScenarioConfig.from_dict(values)
+    if isinstance(scenario, ScenarioConfig):
+        return scenario
+    raise RailenvTypeError(
+        f"scenario must be None, a dict or a ScenarioConfig, got {type(scenario).__name__}")
+
+
+def score_config(score) -> ScoreConfig:
+    if score is None:
+        return ScoreConfig()
+    if isinstance(score, dict):
+        return ScoreConfig.from_dict(score)
+    if isinstance(score, ScoreConfig):
+        return score
+    raise RailenvTypeError(
+        f"score must be None, a dict or a ScoreConfig, got {type(score).__name__}")
+
+
+def processing_config(processing, vehicle, fs_hz: float) -> ProcessingConfig:
+    if processing is None:
+        return ProcessingConfig.default_for(vehicle, fs_hz=fs_hz)
+    if isinstance(processing, dict):
+        return ProcessingConfig.from_dict(processing)
+    if isinstance(processing, ProcessingConfig):
+        return processing
+    raise RailenvTypeError(
+        f"processing must be None, a dict or a ProcessingConfig, got {type(processing)}")
+
+
+class RailenvBase(gym.Env):
+    """Scenario sampling, candidate sites and the terminal evaluation shared by the envs."""
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "ansi"], "render_fps": 4}
+
+    def __init__(self, vehicle="17dof", scenario=None, score=None, sites: Sequence | None = None,
+                 scenario_pool: int | None = None, render_mode: str | None = None) -> None:
+        self.scenario_config = scenario_config(vehicle, scenario)
+        self.score_config = score_config(score)
+        self.vehicle = self.scenario_config.vehicle
+        catalogue = candidate_sites(self.vehicle)
+        if sites is None:
+            names = catalogue.names
+        else:
+            names = tuple(sites)
+            catalogue.check_names(names)
+            if len(set(names)) != len(names) or not names:
+                raise RailenvValueError(f"sites={names!r} must be unique and non-empty")
+        self.site_names = names
+        self.site_classes = tuple(catalogue[n].cost_class for n in names)
+        if scenario_pool is not None and not (isinstance(scenario_pool, int)
+                                              and scenario_pool >= 1):
+            raise RailenvValueError(
+                f"scenario_pool={scenario_pool!r} must be None (a fresh scenario each reset) "
+                "or an int >= 1 (scenario seeds 0..scenario_pool-1)")
+        self.scenario_pool = scenario_pool
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise RailenvValueError(
+                f"render_mode={render_mode!r}; allowed: {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.scenario: Scenario | None = None
+        self.last_evaluation: Evaluation | None = None
+        self.context_space = spaces.Box(CONTEXT_LOW, CONTEXT_HIGH, dtype=np.float32)
+
+    # --- scenarios ------------------------------------------------------------------------
+    def _draw_scenario(self) -> Scenario:
+        high = self.scenario_pool if self.scenario_pool is not None else SCENARIO_SEED_RANGE
+        seed = int(self.np_random.integers(high))
+        self.scenario = realise(self.scenario_config, seed)
+        return self.scenario
+
+    def _context(self) -> np.ndarray:
+        c = self.scenario.context()
+        values = np.array([c["speed_mps"], c["snr_db"], c["duration_s"], c["fs_hz"]],
+                          dtype=np.float32)
+        return np.clip(values, CONTEXT_LOW, CONTEXT_HIGH)
+
+    # --- evaluation -------------------------------------------------------------------------
+    def _evaluate(self, layout_sites: Sequence[str], processing: ProcessingConfig) -> tuple:
+        layout = Layout(tuple(layout_sites), "agent")
+        evaluation = evaluate_on(layout, processing, self.scenario, self.score_config)
+        self.last_evaluation = evaluation
+        info = {"score_terms": dict(evaluation.score_terms), "layout": layout.sites,
+                "processing": processing.as_dict(), "messages": dict(evaluation.messages),
+                "scenario_seed": self.scenario.seed}
+        return float(evaluation.score), info
+
+    def _scenario_info(self) -> dict:
+        return {"scenario_seed": self.scenario.seed, **self.scenario.context()}
+
+    # --- rendering --------------------------------------------------------------------------
+    def _placed_sites(self) -> tuple[str, ...]:
+        return ()
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; give render_mode= to make")
+            return None
+        from railenv.envs import rendering
+
+        placed = self._placed_sites()
+        if self.render_mode == "ansi":
+            return rendering.ansi(self.vehicle, self.site_names, placed, self.last_evaluation)
+        return rendering.rgb_array(self.vehicle, self.site_names, placed, self.last_evaluation)
+
+
+def check_placement(action, placed: np.ndarray, site_names, n_placed: int, min_sensors: int,
+                    budget: int) -> None:
+    """Raise ValueError naming the site (or "stop") when a placement action is masked out."""
+    n_sites = len(site_names)
+    if not (isinstance(action, int | np.integer) or (np.ndim(action) == 0)):
+        raise RailenvValueError(f"action={action!r} must be an integer in 0..{n_sites}")
+    a = int(action)
+    if not 0 <= a <= n_sites:
+        raise RailenvValueError(f"action={a} is outside 0..{n_sites} ({n_sites} = stop)")
+    if a == n_sites:
+        if n_placed < min_sensors:
+            raise RailenvValueError(
+                f"action {a} (stop) is masked out: {n_placed} sensor(s) placed, the minimum "
+                f"is {min_sensors}")
+        return
+    if placed[a]:
+        raise RailenvValueError(
+            f"action {a} (site {site_names[a]!r}) is masked out: a sensor is already there")
+    if n_placed >= budget:
+        raise RailenvValueError(
+            f"action {a} (site {site_names[a]!r}) is masked out: the budget of {budget} "
+            "sensors is used")
+
+
+def placement_mask(placed: np.ndarray, n_placed: int, min_sensors: int,
+                   budget: int) -> np.ndarray:
+    """Valid placement actions: free sites while the budget lasts, then stop."""
+    mask = np.zeros(placed.size + 1, dtype=bool)
+    if n_placed < budget:
+        mask[:-1] = ~placed.astype(bool)
+    mask[-1] = n_placed >= min_sensors
+    return mask

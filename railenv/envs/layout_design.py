@@ -1,0 +1,182 @@
+"""``railenv/LayoutDesign-v0``: place sensors, then choose the processing, in one episode."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from gymnasium import spaces
+
+from railenv.envs.base import MaskedDiscrete, RailenvBase, check_placement, placement_mask
+from railenv.envs.processing import PROCESSING_FIELDS, PROCESSING_OPTIONS, ProcessingConfig
+from railenv.envs.processing_design import check_processing_choice, processing_mask
+from railenv.errors import RailenvValueError
+
+#: Offsets of each processing field's options in the flat action index (after the placements).
+_OPTION_OFFSETS = np.cumsum([0] + [len(PROCESSING_OPTIONS[n]) for n in PROCESSING_FIELDS])
+N_OPTIONS = int(_OPTION_OFFSETS[-1])
+
+
+class LayoutDesignEnv(RailenvBase):
+    """
+    ## Description
+
+    ``SensorLayout-v0`` followed by ``ProcessingDesign-v0`` in one episode: the agent places
+    sensors one at a time, stops, then picks one processing setting per step (in the order of
+    :data:`railenv.envs.PROCESSING_FIELDS`); the layout and settings are then scored.
+
+    ## Action Space
+
+    ``Discrete(n_sites + 1 + n_options)``: indices ``0..n_sites-1`` place a sensor,
+    ``n_sites`` stops placing, and ``n_sites + 1 + k`` picks option k of the flattened
+    processing options (field by field, :data:`railenv.envs.PROCESSING_OPTIONS`). The mask
+    (``action_masks()``, ``info["action_mask"]``) allows placements and stop in the placement
+    phase (as in ``SensorLayout-v0``) and only the current field's options in the processing
+    phase (axle-box integration masked without an axle-box sensor). Masked actions raise
+    ValueError naming the site or option.
+
+    ## Observation Space
+
+    ``Dict``: ``"placed"`` ``MultiBinary(n_sites)``; ``"sensors_left"``
+    ``Discrete(budget + 1)``; ``"phase"`` ``Discrete(2 + n_fields)`` (0: placing, 1 + i:
+    choosing field i, 1 + n_fields: done); ``"chosen"`` ``MultiBinary(n_options)`` (options
+    picked so far); ``"context"`` ``Box(4,)`` float32.
+
+    ## Rewards
+
+    0 until the last processing field is chosen, then the score (every component in
+    ``info["score_terms"]``). No shaping.
+
+    ## Starting State
+
+    No sensor, no setting chosen; a scenario drawn from the env's ``np_random``.
+
+    ## Episode End
+
+    Terminated after the last processing choice (at most ``budget + 1 + n_fields`` steps);
+    never truncated.
+
+    ## Arguments
+
+    As ``SensorLayout-v0`` (``vehicle``, ``scenario``, ``score``, ``sites``, ``budget``,
+    ``min_sensors``, ``scenario_pool``, ``render_mode``).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    def __init__(self, vehicle="17dof", scenario=None, score=None, sites: Sequence | None = None,
+                 budget: int = 8, min_sensors: int = 2, scenario_pool: int | None = None,
+                 render_mode: str | None = None) -> None:
+        super().__init__(vehicle, scenario, score, sites, scenario_pool, render_mode)
+        n = len(self.site_names)
+        if not (isinstance(budget, int) and 1 <= budget <= n):
+            raise RailenvValueError(f"budget={budget!r} must be an int in 1..{n} (the sites)")
+        if not (isinstance(min_sensors, int) and 1 <= min_sensors <= budget):
+            raise RailenvValueError(
+                f"min_sensors={min_sensors!r} must be an int in 1..budget={budget}")
+        self.budget, self.min_sensors = budget, min_sensors
+        self.action_space = MaskedDiscrete(n + 1 + N_OPTIONS)
+        self.action_space.attach(self)
+        self.observation_space = spaces.Dict({
+            "placed": spaces.MultiBinary(n),
+            "sensors_left": spaces.Discrete(budget + 1),
+            "phase": spaces.Discrete(2 + len(PROCESSING_FIELDS)),
+            "chosen": spaces.MultiBinary(N_OPTIONS),
+            "context": self.context_space,
+        })
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        self._placed = np.zeros(len(self.site_names), dtype=np.int8)
+        self._order: list[int] = []
+        self._phase = 0
+        self._chosen = np.zeros(N_OPTIONS, dtype=np.int8)
+        self._choices: dict[str, int] = {}
+        self._field_masks: dict[str, np.ndarray] = {}
+
+    def _placed_sites(self) -> tuple[str, ...]:
+        return tuple(self.site_names[i] for i in self._order)
+
+    def _obs(self) -> dict:
+        return {"placed": self._placed.copy(), "sensors_left": int(self.budget - len(self._order)),
+                "phase": int(self._phase), "chosen": self._chosen.copy(),
+                "context": self._context()}
+
+    def action_masks(self) -> np.ndarray:
+        n = len(self.site_names)
+        mask = np.zeros(n + 1 + N_OPTIONS, dtype=bool)
+        if self._phase == 0:
+            mask[: n + 1] = placement_mask(self._placed, len(self._order), self.min_sensors,
+                                           self.budget)
+        elif self._phase <= len(PROCESSING_FIELDS):
+            i = self._phase - 1
+            name = PROCESSING_FIELDS[i]
+            start = n + 1 + _OPTION_OFFSETS[i]
+            mask[start: start + len(PROCESSING_OPTIONS[name])] = self._field_masks[name]
+        return mask
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._reset_state()
+        self.last_evaluation = None
+        self._draw_scenario()
+        return self._obs(), {"action_mask": self.action_masks(), **self._scenario_info()}
+
+    def _describe(self, a: int) -> str:
+        n = len(self.site_names)
+        if a < n:
+            return f"site {self.site_names[a]!r}"
+        if a == n:
+            return "stop"
+        k = a - n - 1
+        i = int(np.searchsorted(_OPTION_OFFSETS, k, side="right") - 1)
+        name = PROCESSING_FIELDS[i]
+        return f"{name}={PROCESSING_OPTIONS[name][k - _OPTION_OFFSETS[i]]!r}"
+
+    def step(self, action):
+        if self.scenario is None:
+            raise RailenvValueError("call reset() before step()")
+        if np.ndim(action) != 0:
+            raise RailenvValueError(f"action={action!r} must be a single integer")
+        a = int(action)
+        n = len(self.site_names)
+        if not 0 <= a < n + 1 + N_OPTIONS:
+            raise RailenvValueError(f"action={a} is outside 0..{n + N_OPTIONS}")
+        info: dict = {}
+        reward, terminated = 0.0, False
+        if self._phase == 0:
+            if a > n:
+                raise RailenvValueError(
+                    f"action {a} ({self._describe(a)}) is masked out: finish placing sensors "
+                    f"(stop is action {n}) before choosing the processing")
+            check_placement(a, self._placed, self.site_names, len(self._order),
+                            self.min_sensors, self.budget)
+            if a < n:
+                self._placed[a] = 1
+                self._order.append(a)
+            if a == n or len(self._order) >= self.budget:
+                self._phase = 1
+                classes = [self.site_classes[i] for i in self._order]
+                self._field_masks = processing_mask(classes)
+        else:
+            i = self._phase - 1
+            name = PROCESSING_FIELDS[i]
+            k = a - n - 1 - _OPTION_OFFSETS[i]
+            if a <= n or not 0 <= k < len(PROCESSING_OPTIONS[name]):
+                raise RailenvValueError(
+                    f"action {a} ({self._describe(a)}) is masked out: the processing phase is "
+                    f"choosing {name!r} (actions {n + 1 + _OPTION_OFFSETS[i]}.."
+                    f"{n + _OPTION_OFFSETS[i + 1]})")
+            check_processing_choice(name, int(k), self._field_masks[name])
+            self._choices[name] = int(k)
+            self._chosen[_OPTION_OFFSETS[i] + k] = 1
+            self._phase += 1
+            if self._phase > len(PROCESSING_FIELDS):
+                terminated = True
+                processing = ProcessingConfig.from_action(
+                    [self._choices[f] for f in PROCESSING_FIELDS])
+                reward, info = self._evaluate(self._placed_sites(), processing)
+        info["action_mask"] = self.action_masks()
+        return self._obs(), reward, terminated, False, info
