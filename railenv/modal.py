@@ -99,13 +99,18 @@ def _orthogonalise_repeated(poles: np.ndarray, shapes: np.ndarray, mass: np.ndar
             metric = damping + (poles[r] + poles[s]) * mass
             overlap = shapes[:, s] @ metric @ shapes[:, r]
             norm = shapes[:, s] @ metric @ shapes[:, s]
-            shapes[:, r] = shapes[:, r] - (overlap / norm) * shapes[:, s]
+            if norm == 0:
+                continue
+            projected = shapes[:, r] - (overlap / norm) * shapes[:, s]
+            # a (near-)defective repeated pole returns parallel vectors: nothing to separate
+            if np.linalg.norm(projected) > 1e-8 * np.linalg.norm(shapes[:, r]):
+                shapes[:, r] = projected
     return shapes
 
 
 def _normalise(shapes: np.ndarray) -> np.ndarray:
     peak = shapes[np.argmax(np.abs(shapes), axis=0), np.arange(shapes.shape[1])]
-    return shapes / peak[None, :]
+    return shapes / np.where(peak == 0, 1.0, peak)[None, :]
 
 
 def modal_analysis(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray,

@@ -1,7 +1,8 @@
 """Operational modal analysis: pLSCF (classic and correlated inputs), SSI-cov, FDD,
-stabilisation diagrams and automatic mode selection."""
+stabilisation diagrams, automatic mode selection, and grey-box model updating."""
 
 from estimators.oma.fdd import fdd
+from estimators.oma.model_update import ModelUpdate, update_model
 from estimators.oma.plscf import CorrelatedInputs, plscf
 from estimators.oma.refine import RefinedModes, refine_modes
 from estimators.oma.selection import ModalEstimate, SelectionCriteria, select_modes
@@ -12,6 +13,7 @@ from estimators.oma.stabilisation import PoleSet, Stabilisation, StabilityCriter
 __all__ = [
     "CorrelatedInputs",
     "ModalEstimate",
+    "ModelUpdate",
     "PoleSet",
     "RefinedModes",
     "SelectionCriteria",
@@ -23,4 +25,5 @@ __all__ = [
     "select_modes",
     "source_level",
     "ssi_cov",
+    "update_model",
 ]

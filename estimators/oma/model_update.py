@@ -44,6 +44,8 @@ from railenv.vehicles.parameter_groups import group_matrices
 
 DEFAULT_FIXED = ("body_mass", "wheel_mass", "contact_stiffness")
 _FD_STEP = 1e-4
+#: The fit keeps every group within a factor MAX_SCALE of its nominal value.
+MAX_SCALE = 5.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,8 +227,12 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     f0_start = 0.1 * speed_mps
     theta0 = np.concatenate([np.zeros(len(fitted)), [np.log(f0_start)]])
     start_cost = float(np.sum(residual(theta0) ** 2))
+    # a group within ×/÷ MAX_SCALE of nominal, the input corner n₀ in 1e-3..1 cycles/m
+    lower = np.concatenate([np.full(len(fitted), -np.log(MAX_SCALE)), [np.log(1e-3 * speed_mps)]])
+    upper = np.concatenate([np.full(len(fitted), np.log(MAX_SCALE)), [np.log(speed_mps)]])
     result = scipy.optimize.least_squares(residual, theta0, method="trf", x_scale=1.0,
-                                          diff_step=_FD_STEP, max_nfev=max_nfev)
+                                          bounds=(lower, upper), diff_step=_FD_STEP,
+                                          max_nfev=max_nfev)
     coef, r = solve_linear(result.x)
     n_res, n_par = r.size, result.x.size + coef.size
     sigma2 = float(r @ r) / max(n_res - n_par, 1)

@@ -153,11 +153,19 @@ class RailenvBase(gym.Env):
                 f"render_mode={render_mode!r}; allowed: {self.metadata['render_modes']}")
         self.render_mode = render_mode
         self.scenario: Scenario | None = None
+        self._done = False
         self.last_evaluation: Evaluation | None = None
         self.context_space = spaces.Box(CONTEXT_LOW, CONTEXT_HIGH, dtype=np.float32)
 
     # --- scenarios ------------------------------------------------------------------------
+    def _check_running(self) -> None:
+        if self.scenario is None:
+            raise RailenvValueError("call reset() before step()")
+        if self._done:
+            raise RailenvValueError("the episode has ended; call reset() before step()")
+
     def _draw_scenario(self) -> Scenario:
+        self._done = False
         high = self.scenario_pool if self.scenario_pool is not None else SCENARIO_SEED_RANGE
         seed = int(self.np_random.integers(high))
         self.scenario = realise(self.scenario_config, seed)

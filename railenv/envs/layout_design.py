@@ -115,6 +115,8 @@ class LayoutDesignEnv(RailenvBase):
             name = PROCESSING_FIELDS[i]
             start = n + 1 + _OPTION_OFFSETS[i]
             mask[start: start + len(PROCESSING_OPTIONS[name])] = self._field_masks[name]
+        else:
+            mask[n] = True  # episode over: a placeholder so the mask is never empty
         return mask
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -136,8 +138,7 @@ class LayoutDesignEnv(RailenvBase):
         return f"{name}={PROCESSING_OPTIONS[name][k - _OPTION_OFFSETS[i]]!r}"
 
     def step(self, action):
-        if self.scenario is None:
-            raise RailenvValueError("call reset() before step()")
+        self._check_running()
         if np.ndim(action) != 0:
             raise RailenvValueError(f"action={action!r} must be a single integer")
         a = int(action)
@@ -174,7 +175,7 @@ class LayoutDesignEnv(RailenvBase):
             self._chosen[_OPTION_OFFSETS[i] + k] = 1
             self._phase += 1
             if self._phase > len(PROCESSING_FIELDS):
-                terminated = True
+                terminated = self._done = True
                 processing = ProcessingConfig.from_action(
                     [self._choices[f] for f in PROCESSING_FIELDS])
                 reward, info = self._evaluate(self._placed_sites(), processing)

@@ -117,8 +117,7 @@ class ProcessingDesignEnv(RailenvBase):
         return self._obs(), {"action_mask": self.action_masks(), **self._scenario_info()}
 
     def step(self, action):
-        if self.scenario is None:
-            raise RailenvValueError("call reset() before step()")
+        self._check_running()
         action = np.asarray(action).ravel()
         if action.size != len(PROCESSING_FIELDS):
             raise RailenvValueError(
@@ -127,6 +126,7 @@ class ProcessingDesignEnv(RailenvBase):
         for name, index in zip(PROCESSING_FIELDS, action, strict=True):
             check_processing_choice(name, int(index), self._masks[name])
         processing = ProcessingConfig.from_action(action)
+        self._done = True
         reward, info = self._evaluate(self.layout.sites, processing)
         info["action_mask"] = self.action_masks()
         return self._obs(), reward, True, False, info

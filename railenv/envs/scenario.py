@@ -316,7 +316,7 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
             else RationalCoherence()
     spectrum = _spectrum(config.profile_family, track_class)
     v_max = speed * (1 + config.ramp_fraction) if config.speed_profile == "ramp" else speed
-    length = required_profile_length_m(nominal, v_max, duration) + 50.0
+    length = required_profile_length_m(vehicle, v_max, duration) + 50.0
     profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence,
                          n_band=PROFILE_N_BAND, rng=rng)
     if config.speed_profile == "ramp":

@@ -123,8 +123,7 @@ class SensorLayoutEnv(RailenvBase):
         return self._obs(), {"action_mask": self.action_masks(), **self._scenario_info()}
 
     def step(self, action):
-        if self.scenario is None:
-            raise RailenvValueError("call reset() before step()")
+        self._check_running()
         check_placement(action, self._placed, self.site_names, len(self._order),
                         self.min_sensors, self.budget)
         a = int(action)
@@ -136,6 +135,7 @@ class SensorLayoutEnv(RailenvBase):
             terminated = len(self._order) >= self.budget
         reward = 0.0
         if terminated:
+            self._done = True
             reward, info = self._evaluate(self._placed_sites(), self.processing)
         info["action_mask"] = self.action_masks()
         return self._obs(), reward, terminated, False, info
