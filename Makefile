@@ -17,7 +17,7 @@ demo: $(STAMP)
 	$(VENV)/bin/railenv demo
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -m "not slow"

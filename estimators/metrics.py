@@ -1,4 +1,11 @@
-"""Modal comparison metrics: MAC (thesis eq. 2.89), COMAC, AutoMAC, mode pairing, errors."""
+"""Modal comparison metrics: MAC (thesis eq. 2.89), COMAC, AutoMAC, mode pairing, errors.
+
+Repeated poles (the two bogies' pitch modes of a symmetric vehicle) have no unique shapes:
+any basis of their subspace is valid. :func:`repeated_groups` finds them,
+:func:`observable_basis` rotates a group's shapes so that the ones the channels see come
+first, and :func:`subspace_mac` scores an estimated shape against the whole subspace of a
+repeated reference group rather than an arbitrary member of it.
+"""
 
 from __future__ import annotations
 
@@ -62,6 +69,58 @@ def comac(a: object, b: object) -> np.ndarray:
         return np.where(den > 0, num / den, 0.0)
 
 
+def repeated_groups(poles: object, rtol: float = 1e-6) -> list[list[int]]:
+    """Indices of (near-)equal complex poles, |λ_i − λ_j| <= rtol |λ_i|, as groups (every
+    mode in exactly one group; singletons for distinct poles)."""
+    lam = np.atleast_1d(np.asarray(poles, dtype=complex))
+    groups: list[list[int]] = []
+    for i in np.argsort(np.abs(lam)):
+        for group in groups:
+            if abs(lam[i] - lam[group[0]]) <= rtol * abs(lam[i]):
+                group.append(int(i))
+                break
+        else:
+            groups.append([int(i)])
+    return [sorted(g) for g in groups]
+
+
+def observable_basis(shapes: object, groups: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate the shapes of each repeated group to the singular vectors of the channels'
+    view: shapes[:, g] = U Σ Vᴴ → U Σ. Returns (rotated shapes, the norm each rotated shape
+    has at the channels); a norm near zero is a mode of the group the channels cannot see."""
+    a = _as_shapes("shapes", shapes).copy()
+    norms = np.linalg.norm(a, axis=0)
+    for group in groups:
+        if len(group) > 1:
+            u, sv, _ = np.linalg.svd(a[:, group], full_matrices=False)
+            a[:, group] = u * sv[None, :]
+            norms[group] = sv
+    return a, norms
+
+
+def subspace_mac(reference_shapes: object, estimate_shapes: object,
+                 groups: list[list[int]] | None = None) -> np.ndarray:
+    """MAC matrix (n_ref, n_est) where a reference mode in a repeated group scores an
+    estimate by the squared cosine between the estimate and the group's subspace,
+    ‖Q_gᴴ e‖²/‖e‖² (Q_g an orthonormal basis of the group's shapes); other entries are the
+    ordinary MAC."""
+    ref, est = _as_shapes("reference_shapes", reference_shapes), \
+        _as_shapes("estimate_shapes", estimate_shapes)
+    m = mac(ref, est) if ref.shape[1] and est.shape[1] else np.zeros((ref.shape[1],
+                                                                      est.shape[1]))
+    for group in groups or []:
+        if len(group) < 2 or not est.shape[1]:
+            continue
+        q, r = np.linalg.qr(ref[:, group])
+        q = q[:, np.abs(np.diag(r)) > 1e-12 * max(np.abs(np.diag(r)).max(), 1e-300)]
+        e_norm = np.real(np.sum(est.conj() * est, axis=0))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            value = np.where(e_norm > 0, np.sum(np.abs(q.conj().T @ est) ** 2, axis=0)
+                             / e_norm, 0.0)
+        m[group, :] = value[None, :]
+    return m
+
+
 @dataclass(frozen=True)
 class ModePairing:
     """Reference–estimate pairs, and the modes left unpaired on each side (indices)."""
@@ -74,16 +133,19 @@ class ModePairing:
 
 def pair_modes(reference_hz: object, reference_shapes: object, estimate_hz: object,
                estimate_shapes: object, *, min_mac: float = 0.5,
-               max_relative_df: float = 0.2, mac_weight: float = 1.0) -> ModePairing:
+               max_relative_df: float = 0.2, mac_weight: float = 1.0,
+               reference_groups: list[list[int]] | None = None) -> ModePairing:
     """Assign estimated modes to reference modes (Hungarian assignment).
 
     Cost = mac_weight (1 − MAC) + |Δf|/f_ref; a pair must have MAC >= ``min_mac`` and
-    |Δf|/f_ref <= ``max_relative_df``, otherwise both modes stay unpaired.
+    |Δf|/f_ref <= ``max_relative_df``, otherwise both modes stay unpaired. With
+    ``reference_groups`` (repeated reference poles, :func:`repeated_groups`) the MAC of a
+    grouped reference mode is :func:`subspace_mac`.
     """
     f_ref = np.atleast_1d(np.asarray(reference_hz, dtype=float))
     f_est = np.atleast_1d(np.asarray(estimate_hz, dtype=float))
-    m = mac(reference_shapes, estimate_shapes) if f_est.size and f_ref.size else \
-        np.zeros((f_ref.size, f_est.size))
+    m = subspace_mac(reference_shapes, estimate_shapes, reference_groups) \
+        if f_est.size and f_ref.size else np.zeros((f_ref.size, f_est.size))
     if m.shape != (f_ref.size, f_est.size):
         raise EstimatorValueError("frequencies and shapes disagree in the number of modes")
     relative = np.abs(f_est[None, :] - f_ref[:, None]) / f_ref[:, None]

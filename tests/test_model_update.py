@@ -71,12 +71,13 @@ def _theoretical_channel_spectra(model, sites, speed, f, coherence, noise_fracti
 @pytest.mark.parametrize("factory, coherence", [(half_car_6dof, None),
                                                 (full_car_17dof, BogsjoCoherence(1.493))])
 def test_update_recovers_the_true_vehicle_from_theoretical_spectra(factory, coherence):
-    """Known answer: spectra of the scaled vehicle (poor layout, Sussman B at 25 m/s, a white
-    noise floor of 5 % of the mean auto-spectrum) → scales within 1e-4, every in-band mode
-    within 1e-5 (f) and 1e-4 (ζ), f₀ = n₀V and a = G_s V within 1e-4, the floor within 1e-3."""
+    """Known answer: spectra of the scaled vehicle (augmented layout, Sussman B at 25 m/s, a
+    white noise floor of 5 % of the mean auto-spectrum) → scales within 1e-4, every in-band
+    mode within 1e-5 (f) and 1e-4 (ζ), f₀ = n₀V and a = G_s V within 1e-4, the floor within
+    1e-3."""
     nominal, speed = factory(), 25.0
     true = scaled_vehicle(nominal, TRUE_SCALES)
-    sites = railenv.Layout.preset("poor", nominal).sites
+    sites = railenv.Layout.preset("augmented", nominal).sites
     f = np.linspace(0.3, 25.0, 300)
     spectra, floor = _theoretical_channel_spectra(true, sites, speed, f, coherence, 0.05)
     c, e = railenv.candidate_sites(nominal).observation_matrices(sites)
@@ -100,8 +101,9 @@ def test_update_recovers_the_true_vehicle_from_theoretical_spectra(factory, cohe
 def test_update_from_a_noisy_simulated_recording():
     """17-DOF scattered 10 % (seed 5), Sussman C at 30 m/s, 300 s, poor layout at SNR 20 dB,
     fs 50 Hz after decimation, Welch 1024: all 9 modes below 10 Hz with f within 1 %,
-    ζ within 3 % and MAC >= 0.99 (measured: f <= 0.7 %, ζ <= 2.7 %)."""
-    from estimators.metrics import pair_modes
+    ζ within 3 % and MAC >= 0.99 (subspace MAC for the coincident bogie-pitch pair, which the
+    axle boxes of both bogies see through the wheels; measured: f <= 0.7 %, ζ <= 2.7 %)."""
+    from estimators.metrics import pair_modes, repeated_groups
     from estimators.spectra import csd_matrix
     from railenv.antialias import spectral_decimate
     from railenv.track import synthesize
@@ -122,13 +124,31 @@ def test_update_from_a_noisy_simulated_recording():
     truth = true.modes()
     target = truth.frequencies_hz < 10
     pairing = pair_modes(truth.frequencies_hz[target], rec.truth.mode_shapes[:, target],
-                         result.modal.frequencies_hz, result.modal.shapes)
+                         result.modal.frequencies_hz, result.modal.shapes,
+                         reference_groups=repeated_groups(truth.poles_rad_s[target]))
     assert len(pairing.pairs) == 9, result.modal.message
     for r, k in pairing.pairs:
         f_ref, z_ref = truth.frequencies_hz[target][r], truth.damping_ratios[target][r]
         assert abs(result.modal.frequencies_hz[k] - f_ref) / f_ref <= 0.01
         assert abs(result.modal.damping_ratios[k] - z_ref) / z_ref <= 0.03
         assert pairing.mac[r, k] >= 0.99
+
+
+def test_repeated_bogie_pitch_seen_by_one_bogie_counts_once():
+    """6-DOF, poor layout (no bogie-1 sensor): of the two coincident bogie-pitch modes only
+    the combination the channels see is returned; the other is reported unobserved."""
+    nominal, speed = half_car_6dof(), 25.0
+    true = scaled_vehicle(nominal, TRUE_SCALES)
+    sites = railenv.Layout.preset("poor", nominal).sites
+    f = np.linspace(0.3, 25.0, 300)
+    spectra, _ = _theoretical_channel_spectra(true, sites, speed, f, None, 0.05)
+    c, e = railenv.candidate_sites(nominal).observation_matrices(sites)
+    result = update_model(spectra, nominal, speed, c, rail_observation=e, band_hz=(0.3, 25.0))
+    assert result.modal.n_modes == 5
+    assert "22.9 Hz (unobserved)" in result.modal.message
+    np.testing.assert_allclose(result.modal.frequencies_hz,
+                               np.unique(np.round(true.modes().frequencies_hz[:6], 9)),
+                               rtol=1e-5)
 
 
 def test_unobserved_modes_are_reported_not_returned():

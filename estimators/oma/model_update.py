@@ -36,6 +36,7 @@ import scipy.linalg
 import scipy.optimize
 
 from estimators.errors import EstimatorValueError, check_choice
+from estimators.metrics import observable_basis, repeated_groups
 from estimators.oma.selection import ModalEstimate
 from estimators.spectra import SpectralMatrix
 from railenv.modal import modal_analysis
@@ -43,7 +44,6 @@ from railenv.track.input_psd import input_structure
 from railenv.vehicles.parameter_groups import group_matrices
 
 DEFAULT_FIXED = ("body_mass", "wheel_mass", "contact_stiffness")
-_FD_STEP = 1e-4
 #: The fit keeps every group within a factor MAX_SCALE of its nominal value.
 MAX_SCALE = 5.0
 
@@ -184,31 +184,87 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     counter = {"n": 0}
     n_dof = nominal.n_dof
 
-    def shape_term(theta):
-        """Normalised model entries H_y W H_yᴴ/(f² + f₀²), shape (n_f, n_pairs), complex."""
+    parts = (split.mass, split.damping, split.stiffness, split.rail_velocity_gain,
+             split.rail_displacement_gain)
+    flat_parts = np.concatenate([part.reshape(n_groups, -1) for part in parts], axis=1)
+    bounds = np.cumsum([0] + [part[0].size for part in parts])
+    shapes_of = [part.shape[1:] for part in parts]
+    diagonal_mass = not np.any(split.mass - np.einsum("gii->gi", split.mass)[:, :, None]
+                               * np.eye(n_dof)[None])
+
+    fitted_parts = [(split.stiffness[g], split.mass[g], split.damping[g],
+                     split.rail_displacement_gain[g], split.rail_velocity_gain[g])
+                    for g in fitted]
+
+    def shape_term(theta, derivatives: bool = False):
+        """Normalised model entries P = H_y W H_yᴴ/(f² + f₀²), shape (n_f, n_pairs), complex;
+        with ``derivatives`` also ∂P/∂θ (n_theta, n_f, n_pairs), from
+        ∂H_q/∂s_g = α (R_g − D_g H_q) with the receptance α = D⁻¹ in modal form."""
         s = np.ones(n_groups)
         s[fitted] = np.exp(theta[:-1])
-        m, cc, k, t1, t2 = split.assemble(s)
-        m_inv_k, m_inv_c = np.linalg.solve(m, k), np.linalg.solve(m, cc)
+        values = s @ flat_parts
+        m, cc, k, t1, t2 = (values[a:b].reshape(shape) for a, b, shape in
+                            zip(bounds[:-1], bounds[1:], shapes_of, strict=True))
+        if diagonal_mass:
+            inv_m = 1.0 / np.diag(m)
+            m_inv_k, m_inv_c = inv_m[:, None] * k, inv_m[:, None] * cc
+            m_inv_t2, m_inv_t1 = inv_m[:, None] * t2, inv_m[:, None] * t1
+            m_inv = np.diag(inv_m)
+        else:
+            m_inv = np.linalg.inv(m)
+            m_inv_k, m_inv_c, m_inv_t2, m_inv_t1 = (m_inv @ x for x in (k, cc, t2, t1))
         a_state = np.block([[np.zeros((n_dof, n_dof)), np.eye(n_dof)], [-m_inv_k, -m_inv_c]])
         lam, vec = np.linalg.eig(a_state)
         vec_inv = np.linalg.inv(vec)
-        p2 = vec_inv[:, n_dof:] @ np.linalg.solve(m, t2)  # (2n, n_c)
-        p1 = vec_inv[:, n_dof:] @ np.linalg.solve(m, t1)
-        phi = c @ vec[:n_dof]  # (n_ch, 2n)
+        p2 = vec_inv[:, n_dof:] @ m_inv_t2  # (2n, n_c)
+        p1 = vec_inv[:, n_dof:] @ m_inv_t1
         resolvent = 1.0 / (jw[:, None] - lam[None, :])  # (n_f, 2n)
-        participation = p2[None] + jw[:, None, None] * p1[None]  # (n_f, 2n, n_c)
-        h = np.einsum("or,fr,frc->foc", phi, resolvent, participation, optimize=True)
+        phi = c @ vec[:n_dof]  # (n_ch, 2n)
+        weighted = phi[None, :, :] * resolvent[:, None, :]  # (n_f, n_ch, 2n)
+        flat = weighted.reshape(-1, lam.size)
+        h = (flat @ p2).reshape(f.size, n_ch, -1) + \
+            jw[:, None, None] * (flat @ p1).reshape(f.size, n_ch, -1)
         h = gain[:, None, None] * (h + e[None])
         source = 1.0 / (f**2 + np.exp(theta[-1]) ** 2)
-        p = source[:, None, None] * (h @ structure @ np.conj(np.swapaxes(h, 1, 2)))
-        return (p / scale)[:, iu[0], iu[1]]
+        hw = h @ structure
+        p = source[:, None, None] * (hw @ np.conj(np.swapaxes(h, 1, 2)))
+        p_tri = (p / scale)[:, iu[0], iu[1]]
+        if not derivatives:
+            return p_tri, None
+        x_w = vec[None, :n_dof, :] * resolvent[:, None, :]  # (n_f, n, 2n)
+        h_q = x_w @ (p2[None] + jw[:, None, None] * p1[None])  # (n_f, n, n_c)
+        c_alpha = weighted @ (vec_inv[:, n_dof:] @ m_inv)  # (n_f, n_ch, n)
+        dp = np.empty((theta.size, *p_tri.shape), dtype=complex)
+        for j, (k_g, m_g, c_g, t2_g, t1_g) in enumerate(fitted_parts):
+            q = (t2_g[None] + jw[:, None, None] * t1_g[None]) - (
+                k_g @ h_q - (w**2)[:, None, None] * (m_g @ h_q) + jw[:, None, None] * (c_g @ h_q))
+            dh = (s[fitted[j]] * gain)[:, None, None] * (c_alpha @ q)
+            cross = source[:, None, None] * (dh @ structure @ np.conj(np.swapaxes(h, 1, 2)))
+            dp_full = cross + np.conj(np.swapaxes(cross, 1, 2))
+            dp[j] = (dp_full / scale)[:, iu[0], iu[1]]
+        f0 = np.exp(theta[-1])
+        dp[-1] = p_tri * (-2 * f0**2 / (f**2 + f0**2))[:, None]
+        return p_tri, dp
 
-    def solve_linear(theta):
-        """(a, σ²) by non-negative least squares on the structured columns, and the
-        residual as a real vector."""
+    def as_real(x):
+        return np.concatenate([x.real.reshape(*x.shape[:-2], -1),
+                               x.imag.reshape(*x.shape[:-2], -1)], axis=-1)
+
+    noise_columns = np.zeros((n_ch, 2 * target.size))
+    for i, k_pair in enumerate(diagonal_pairs):
+        noise_columns[i, np.arange(f.size) * iu[0].size + k_pair] = noise[:, i]
+    target_real = as_real(target)
+    cache: dict = {}
+
+    def evaluate(theta, derivatives=False):
+        """(coef, residual, P, ∂P): (a, σ²) by non-negative least squares on the structured
+        columns (variable projection), cached for the last θ."""
+        key = (theta.tobytes(), derivatives)
+        if cache.get("key") == key or (not derivatives and cache.get("key") ==
+                                       (theta.tobytes(), True)):
+            return cache["value"]
         counter["n"] += 1
-        p = shape_term(theta)
+        p, dp = shape_term(theta, derivatives)
         p_diag = p[:, diagonal_pairs].real  # (n_f, n_ch)
         gram = np.empty((n_ch + 1, n_ch + 1))
         gram[0, 0] = np.sum(np.abs(p) ** 2)
@@ -219,10 +275,23 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
         coef = _nnls_normal(gram, rhs)
         r = target - coef[0] * p
         r[:, diagonal_pairs] -= coef[1:][None, :] * noise
-        return coef, np.concatenate([r.real.ravel(), r.imag.ravel()])
+        cache["key"], cache["value"] = key, (coef, as_real(r), p, dp)
+        return cache["value"]
 
     def residual(theta):
-        return solve_linear(theta)[1]
+        return evaluate(theta)[1]
+
+    def jacobian(theta):
+        """Kaufman's variable-projection Jacobian −P⊥ (∂A/∂θ) c of the residual."""
+        coef, _, p, dp = evaluate(theta, derivatives=True)
+        direct = -coef[0] * as_real(dp)  # (n_theta, n_res)
+        active = [as_real(p)] + [noise_columns[i] for i in range(n_ch) if coef[1 + i] > 0]
+        if coef[0] <= 0:
+            active = active[1:]
+        if active:
+            q, _ = np.linalg.qr(np.array(active).T)
+            direct = direct - (direct @ q) @ q.T
+        return direct.T
 
     f0_start = 0.1 * speed_mps
     theta0 = np.concatenate([np.zeros(len(fitted)), [np.log(f0_start)]])
@@ -230,10 +299,9 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     # a group within ×/÷ MAX_SCALE of nominal, the input corner n₀ in 1e-3..1 cycles/m
     lower = np.concatenate([np.full(len(fitted), -np.log(MAX_SCALE)), [np.log(1e-3 * speed_mps)]])
     upper = np.concatenate([np.full(len(fitted), np.log(MAX_SCALE)), [np.log(speed_mps)]])
-    result = scipy.optimize.least_squares(residual, theta0, method="trf", x_scale=1.0,
-                                          bounds=(lower, upper), diff_step=_FD_STEP,
-                                          max_nfev=max_nfev)
-    coef, r = solve_linear(result.x)
+    result = scipy.optimize.least_squares(residual, theta0, jac=jacobian, method="trf",
+                                          x_scale=1.0, bounds=(lower, upper), max_nfev=max_nfev)
+    coef, r = evaluate(result.x)[:2]
     n_res, n_par = r.size, result.x.size + coef.size
     sigma2 = float(r @ r) / max(n_res - n_par, 1)
     jtj = result.jac.T @ result.jac
@@ -257,13 +325,13 @@ def _modes_in_band(split, scales, nominal, c, band_hz):
     modes = modal_analysis(m, cc, k, nominal.dof_names)
     f = modes.frequencies_hz
     inside = (f >= band_hz[0]) & (f <= band_hz[1])
-    return f[inside], modes.damping_ratios[inside], c.astype(complex) @ modes.mode_shapes[:,
-                                                                                         inside]
+    return (f[inside], modes.damping_ratios[inside],
+            c.astype(complex) @ modes.mode_shapes[:, inside], modes.poles_rad_s[inside])
 
 
 def _modes_with_uncertainty(split, scales, fitted, cov, nominal, c, band_hz,
                             max_relative_std) -> ModalEstimate:
-    f, zeta, shapes = _modes_in_band(split, scales, nominal, c, band_hz)
+    f, zeta, shapes, poles = _modes_in_band(split, scales, nominal, c, band_hz)
     n = f.size
     empty = np.zeros(0)
     if n == 0:
@@ -276,15 +344,18 @@ def _modes_with_uncertainty(split, scales, fitted, cov, nominal, c, band_hz,
     for j, gi in enumerate(fitted):
         s = scales.copy()
         s[gi] *= np.exp(1e-4)
-        f_j, z_j, _ = _modes_in_band(split, s, nominal, c, (band_hz[0] * 0.5, band_hz[1] * 2))
+        f_j, z_j, _, _ = _modes_in_band(split, s, nominal, c,
+                                        (band_hz[0] * 0.5, band_hz[1] * 2))
         # match by nearest frequency (modes move by ~1e-4)
         idx = np.argmin(np.abs(f_j[None, :] - f[:, None]), axis=1)
         jac_f[:, j] = (f_j[idx] - f) / 1e-4
         jac_z[:, j] = (z_j[idx] - zeta) / 1e-4
     f_std = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_f, cov, jac_f), 0, None))
     z_std = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_z, cov, jac_z), 0, None))
-    norms = np.linalg.norm(shapes, axis=0)
-    observed = norms > 1e-12 * max(norms.max(), 1e-300)
+    # repeated poles: rotate each group so the channels see its first members (the rest are
+    # combinations the layout cannot observe, e.g. one bogie's pitch seen from the other's)
+    shapes, norms = observable_basis(shapes, repeated_groups(poles))
+    observed = norms > 1e-6 * max(norms.max(), 1e-300)
     constrained = (f_std / f <= max_relative_std) & observed
     message = ""
     if not constrained.all():

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from estimators.metrics import pair_modes
+from estimators.metrics import pair_modes, repeated_groups
 from estimators.track.axle_box import RailProfileEstimate
 from railenv.envs.identify import Identification, identify
 from railenv.envs.processing import ProcessingConfig
@@ -183,8 +183,10 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
     used = [recording.channel_names.index(c) for c in result.channels_used]
     shapes_ref = truth.mode_shapes[np.ix_(used, np.flatnonzero(target))]
     modal = result.modal
+    groups = repeated_groups(truth.modes.poles_rad_s[target])
     pairing = pair_modes(f_ref, shapes_ref, modal.frequencies_hz, modal.shapes,
-                         min_mac=config.min_mac, max_relative_df=config.max_pair_df)
+                         min_mac=config.min_mac, max_relative_df=config.max_pair_df,
+                         reference_groups=groups)
     terms = modal_terms(pairing.pairs, pairing.mac, f_ref, z_ref, modal.frequencies_hz,
                         modal.damping_ratios, config)
     track_terms, track_table = _track_scores(result, scenario, config)
