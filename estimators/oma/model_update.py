@@ -253,7 +253,6 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     noise_columns = np.zeros((n_ch, 2 * target.size))
     for i, k_pair in enumerate(diagonal_pairs):
         noise_columns[i, np.arange(f.size) * iu[0].size + k_pair] = noise[:, i]
-    target_real = as_real(target)
     cache: dict = {}
 
     def evaluate(theta, derivatives=False):
