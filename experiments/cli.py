@@ -1,43 +1,147 @@
-"""The ``railenv`` command."""
+"""The ``railenv`` command: demo, reproduce-thesis, compare, optimize.
+
+Every subcommand takes ``--seed``, ``--out`` (a folder; each command writes into
+``<out>/<command>/``) and ``--quiet``; bad arguments exit with status 2 and one line on stderr.
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
+import time
 from pathlib import Path
 
 logger = logging.getLogger("railenv")
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from experiments.modal_tables import modal_comparison
-    from experiments.profile_demo import profile_psd_figure
-    from railenv.vehicles import PRESETS
+def _scenario(args, **overrides):
+    from railenv.envs import ScenarioConfig
+    from railenv.envs.base import ENV_SCENARIO_DEFAULTS
 
-    for preset in PRESETS:
-        source, table = modal_comparison(preset)
-        if not args.quiet:
-            print(f"\n{preset}: modes against thesis {source}")
-            print(table.to_string(index=False))
-    out_dir = args.out / "demo"
-    path, worst = profile_psd_figure(out_dir, args.seed)
-    if not args.quiet:
-        print(f"\nsynthesized profile PSD against its target (worst 1/3-octave band "
-              f"{worst:.1f} % for one 5 km Welch estimate): {path.resolve()}")
-    from experiments.oma_demo import case1_figures
+    values = {"vehicle": args.vehicle, **ENV_SCENARIO_DEFAULTS}
+    if getattr(args, "duration", None) is not None:
+        values["duration_s"] = args.duration
+    if getattr(args, "snr", None) is not None:
+        values["snr_db"] = args.snr
+    values.update(overrides)
+    return ScenarioConfig(**values)
 
-    paths, table, f0 = case1_figures(out_dir)
+
+def _say(args, text: str) -> None:
     if not args.quiet:
-        print("\nthesis case 1 (6-DOF, Sussman A, 25 m/s) by correlated-input pLSCF on eq. 3.21; "
-              f"source pole f0 = {', '.join(f'{x:.4f}' for x in f0)} Hz (model 2.5 Hz)")
-        print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-        for p in paths:
-            print(f"figure: {p.resolve()}")
+        print(text)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from experiments.compare import compare_layouts, summarise, wide_summary
+    from experiments.runs import (
+        markdown_table,
+        parse_layouts,
+        run_folder,
+        scenario_seeds,
+        write_table,
+    )
+
+    config = _scenario(args)
+    layouts = parse_layouts(args.layouts, config.vehicle)
+    seeds = scenario_seeds(args.seed, args.scenarios)
+    folder = run_folder(args.out, "compare")
+    per_seed = compare_layouts(layouts, config, seeds, workers=args.workers,
+                               progress=not args.quiet)
+    summary = summarise(per_seed)
+    table = wide_summary(summary)
+    files = write_table(per_seed, folder, "per_scenario") + write_table(summary, folder,
+                                                                          "summary")
+    md = folder / "summary.md"
+    md.write_text(
+        f"# railenv compare\n\nVehicle {config.vehicle.name}, {len(seeds)} scenarios "
+        f"(seed {args.seed}), mean ± half-width of the 95 % interval.\n\n"
+        + markdown_table(table) + "\n\n`track_bands_within_tolerance` is the share of EN 13848 "
+        "(longitudinal level D1-D3) bands passed.\n", encoding="utf-8")
+    _say(args, table.to_string(index=False))
+    _say(args, f"run folder: {folder.resolve()}")
+    for path in [*files, md]:
+        logger.info("wrote %s", path)
     return 0
 
 
+def _study_name(args) -> str:
+    return f"{args.method}-{args.vehicle}-{args.sensors}sensors-seed{args.seed}"
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from experiments.optimize import LayoutObjective, run_search
+    from experiments.runs import markdown_table, run_folder, scenario_seeds, write_table
+    from railenv.envs import ProcessingConfig, ScoreConfig
+    from railenv.sensors import Layout
+
+    config = _scenario(args)
+    folder = run_folder(args.out, "optimize")
+    storage = args.storage or f"sqlite:///{(folder / 'study.db').resolve()}"
+    if args.method.startswith("optuna"):
+        from experiments.optimize import check_storage
+
+        check_storage(storage)  # fail fast, before the scenarios are simulated
+    objective = LayoutObjective(config, scenario_seeds(args.seed, args.scenarios),
+                                ProcessingConfig.default_for(config.vehicle,
+                                                             fs_hz=float(config.fs_hz)),
+                                ScoreConfig(), args.budget)
+    start = time.perf_counter()
+    result = run_search(args.method, objective, args.sensors, seed=args.seed, storage=storage,
+                        study_name=_study_name(args), workers=args.workers,
+                        progress=not args.quiet)
+    elapsed = time.perf_counter() - start
+    history = [row for row in objective.history if row is not None]
+    import pandas as pd
+
+    trials = pd.DataFrame(history)
+    files = write_table(trials, folder, "evaluations")
+    best = Layout(result["sites"], f"{args.method}-best")
+    best.to_toml(folder / "best_layout.toml", config.vehicle)
+    lines = [f"# railenv optimize: {args.method}", "",
+             f"Vehicle {config.vehicle.name}, {args.sensors} sensors, {args.scenarios} "
+             f"scenarios (seed {args.seed}), budget {args.budget} evaluations.", "",
+             f"* best score {result['score']:.4f}: {', '.join(result['sites'])}",
+             f"* distinct layouts evaluated in this run: {result['n_evaluations']}",
+             f"* time {elapsed:.1f} s"]
+    if "pareto" in result:
+        files += write_table(result["pareto"], folder, "pareto_front")
+        lines += ["", "## Pareto front (accuracy without cost vs sensor cost)", "",
+                  markdown_table(result["pareto"])]
+    (folder / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    _say(args, f"best score {result['score']:.4f} with {', '.join(result['sites'])} "
+               f"({result['n_evaluations']} evaluations, {elapsed:.1f} s)")
+    _say(args, f"run folder: {folder.resolve()}")
+    for path in files:
+        logger.info("wrote %s", path)
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from experiments.demo import run_demo
+
+    run_demo(args)
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from experiments.thesis import reproduce
+
+    reproduce(args)
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} is not a positive integer")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from experiments.optimize import METHODS
+
     parser = argparse.ArgumentParser(
         prog="railenv",
         description="Vibration-based railway diagnostics: models, OMA and sensor layouts.",
@@ -45,24 +149,60 @@ def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     common.add_argument("--out", type=Path, default=Path("runs"),
-                        help="output folder for run artefacts (default ./runs)")
+                        help="output folder; each command writes into <out>/<command>/ "
+                             "(default ./runs)")
     common.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    scenario = argparse.ArgumentParser(add_help=False)
+    scenario.add_argument("--vehicle", default="17dof", choices=("6dof", "10dof", "17dof"),
+                          help="nominal vehicle (default 17dof)")
+    scenario.add_argument("--scenarios", type=_positive_int, default=5,
+                          help="number of sampled scenarios (default 5)")
+    scenario.add_argument("--duration", type=float, default=None,
+                          help="record length per scenario [s] (default 300)")
+    scenario.add_argument("--snr", type=float, default=None,
+                          help="sensor SNR [dB] (default: the env range 10-30 dB)")
+    scenario.add_argument("--workers", type=_positive_int, default=1,
+                          help="parallel workers (default 1)")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", parents=[common],
-                          help="the main job: modal tables of the thesis vehicles")
+                          help="the main job: poor vs augmented vs optimised layout, 17-DOF")
+    demo.add_argument("--scenarios", type=_positive_int, default=3)
+    demo.add_argument("--budget", type=_positive_int, default=40,
+                      help="evaluations of the quick layout search (default 40)")
     demo.set_defaults(func=_cmd_demo)
+    thesis = sub.add_parser("reproduce-thesis", parents=[common],
+                            help="thesis chapter 4 tables side by side with ours")
+    thesis.add_argument("--case", type=int, choices=(1, 2, 3), action="append",
+                        help="case (repeatable; default all three)")
+    thesis.set_defaults(func=_cmd_reproduce)
+    compare = sub.add_parser("compare", parents=[common, scenario],
+                             help="score layouts on the same scenarios (mean and 95 %% CI)")
+    compare.add_argument("--layouts", default="poor,augmented",
+                         help="comma-separated presets (poor, augmented, full) or .toml files")
+    compare.set_defaults(func=_cmd_compare)
+    optimize = sub.add_parser("optimize", parents=[common, scenario], help="layout search")
+    optimize.add_argument("--method", required=True, choices=METHODS)
+    optimize.add_argument("--budget", type=_positive_int, required=True,
+                          help="maximum number of layout evaluations")
+    optimize.add_argument("--sensors", type=_positive_int, default=8,
+                          help="number of sensors (default 8; NSGA-II varies it)")
+    optimize.add_argument("--storage", default=None,
+                          help="Optuna storage URL (default sqlite file in the run folder)")
+    optimize.set_defaults(func=_cmd_optimize, scenarios=2)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    from railenv.errors import RailenvValueError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as error:
-        print(f"railenv {args.command}: error: {error}", file=sys.stderr)
+    except (RailenvValueError, ValueError, FileNotFoundError) as error:
+        print(f"railenv {args.command}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
 
 

@@ -107,3 +107,62 @@ def plot_mac(matrix: np.ndarray, path: Path, *, row_labels=None, col_labels=None
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_track_psd(n: np.ndarray, true_psd: np.ndarray, estimates: dict, path: Path, *,
+                   class_lines: dict | None = None, title: str = "track PSD") -> Path:
+    """Estimated against true profile PSD [m²/(cycle/m)] with class boundary spectra.
+
+    Parameters
+    ----------
+    n : ndarray
+        Spatial frequency of ``true_psd`` [cycles/m].
+    estimates : dict label -> (n, G)
+    class_lines : dict label -> (n, G), optional
+        Reference spectra of track classes (e.g. ISO 8608 A-E), drawn thin and grey.
+    """
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    for label, (n_c, g_c) in (class_lines or {}).items():
+        ax.loglog(n_c, g_c, color="0.7", lw=0.8, ls="--")
+        ax.annotate(label, (n_c[0], g_c[0]), fontsize=7, color="0.4")
+    ax.loglog(n, true_psd, "k", lw=1.5, label="true profile (Welch)")
+    for label, (n_e, g_e) in estimates.items():
+        ax.loglog(n_e, g_e, lw=1.2, label=label)
+    ax.set_xlabel("spatial frequency n [cycles/m]")
+    ax.set_ylabel("G(n) [m²/(cycle/m)]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_en13848_bands(tables: dict, path: Path, *, title: str = "EN 13848 bands") -> Path:
+    """Band RMS, true against estimated, per layout: ``tables`` maps a label to a track
+    table with columns band, rms_true_m, rms_est_m, pass (one row per rail and band)."""
+    labels = list(tables)
+    bands = sorted({b for t in tables.values() for b in t["band"]})
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    width = 0.8 / (len(labels) + 1)
+    x = np.arange(len(bands))
+    first = next(iter(tables.values()))
+    truth = [1e3 * first[first["band"] == b]["rms_true_m"].mean() for b in bands]
+    ax.bar(x - 0.4 + width / 2, truth, width, color="k", label="true")
+    for k, label in enumerate(labels):
+        t = tables[label]
+        est = [1e3 * t[t["band"] == b]["rms_est_m"].mean() for b in bands]
+        passed = [bool(t[t["band"] == b]["pass"].all()) for b in bands]
+        bars = ax.bar(x - 0.4 + (k + 1.5) * width, est, width, label=label)
+        for bar, ok in zip(bars, passed, strict=True):
+            ax.annotate("✓" if ok else "✗", (bar.get_x() + bar.get_width() / 2,
+                                             bar.get_height()), ha="center", fontsize=8)
+    ax.set_xticks(x, bands)
+    ax.set_ylabel("band RMS [mm]")
+    ax.set_yscale("log")
+    ax.set_title(title + " (✓ within tolerance)")
+    ax.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

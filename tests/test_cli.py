@@ -1,30 +1,147 @@
-"""The railenv command."""
+"""The railenv command: one end-to-end run per subcommand at small size, bad arguments,
+plots, and an interrupted optimisation resuming its study."""
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
 
 from experiments.cli import main
 
-
-def test_demo_writes_profile_figure(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert "half_car_6dof: modes against thesis Table 3.3" in out
-    png = tmp_path / "demo" / "profile_psd.png"
-    assert png.exists() and png.read_bytes()[:4] == b"\x89PNG"
-    assert str(png.resolve()) in out
-    assert "thesis case 1" in out and "source pole f0 = 2.5000 Hz" in out
-    assert (tmp_path / "demo" / "stabilisation_case1.png").exists()
+SMALL = ["--vehicle", "6dof", "--duration", "20", "--quiet"]
 
 
-def test_unknown_command_exits_nonzero(capsys):
-    import pytest
-
+def test_unknown_command_exits_nonzero():
     with pytest.raises(SystemExit) as error:
         main(["fly"])
     assert error.value.code == 2
 
 
-def test_stabilisation_and_mac_plots(tmp_path):
-    import numpy as np
+def test_compare_writes_tables_and_intervals(tmp_path, capsys):
+    layout = tmp_path / "mine.toml"
+    layout.write_text('name = "mine"\nsites = ["Z1", "bogie1_centre", "body_rear_end"]\n')
+    code = main(["compare", "--layouts", f"poor,augmented,{layout}", "--scenarios", "3",
+                 "--out", str(tmp_path), *SMALL])
+    assert code == 0
+    folder = tmp_path / "compare"
+    per_seed = pd.read_parquet(folder / "per_scenario.parquet")
+    assert sorted(per_seed["layout"].unique()) == ["augmented", "mine", "poor"]
+    assert per_seed.groupby("layout").size().tolist() == [3, 3, 3]
+    summary = pd.read_csv(folder / "summary.csv")
+    rows = summary[(summary["layout"] == "poor") & (summary["component"] == "score")].iloc[0]
+    scores = per_seed[per_seed["layout"] == "poor"]["score"]
+    assert rows["mean"] == pytest.approx(scores.mean())
+    assert rows["ci95_low"] < rows["mean"] < rows["ci95_high"]
+    text = (folder / "summary.md").read_text()
+    assert "| layout |" in text and "EN 13848" in text
+    assert capsys.readouterr().out == ""  # --quiet
 
+
+def test_bad_arguments_exit_with_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nsites = ["Z1", "bogie9_centre"]\n')
+    assert main(["compare", "--layouts", f"poor,{bad}", "--out", str(tmp_path), *SMALL]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "bogie9_centre" in err and len(err.splitlines()) == 1
+    assert main(["optimize", "--method", "exhaustive", "--budget", "10", "--sensors", "5",
+                 "--out", str(tmp_path), *SMALL]) == 2
+    assert "impossible budget" in capsys.readouterr().err
+    assert main(["optimize", "--method", "optuna-tpe", "--budget", "3", "--out", str(tmp_path),
+                 "--storage", "postgresql://nobody@127.0.0.1:9/none", *SMALL]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--storage" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("method", ["random", "greedy", "efi", "efi-correlated", "automac",
+                                    "d-optimal", "optuna-tpe", "optuna-nsga2"])
+def test_optimize_methods_write_their_results(tmp_path, method):
+    budget = "6"
+    assert main(["optimize", "--method", method, "--budget", budget, "--sensors", "3",
+                 "--scenarios", "1", "--out", str(tmp_path), *SMALL]) == 0
+    folder = tmp_path / "optimize"
+    evaluations = pd.read_csv(folder / "evaluations.csv")
+    assert 1 <= len(evaluations) <= int(budget)
+    assert (folder / "best_layout.toml").exists()
+    best = evaluations["score"].max()
+    assert f"{best:.4f}" in (folder / "summary.md").read_text()
+    if method == "optuna-nsga2":
+        pareto = pd.read_csv(folder / "pareto_front.csv")
+        assert len(pareto) >= 1 and pareto["sensor_cost"].is_monotonic_increasing
+    if method not in ("random", "greedy", "optuna-tpe", "optuna-nsga2"):
+        assert len(evaluations) == 1  # a classical criterion proposes one layout
+
+
+def _completed_trials(db, name):
+    import optuna
+
+    study = optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
+    return {t.number: (t.params, t.value) for t in study.trials
+            if t.state == optuna.trial.TrialState.COMPLETE}
+
+
+@pytest.mark.slow
+def test_killed_optimize_resumes_its_study_without_losing_trials(tmp_path):
+    args = [sys.executable, "-m", "experiments.cli", "optimize", "--method", "optuna-tpe",
+            "--budget", "30", "--sensors", "3", "--scenarios", "1", "--out", str(tmp_path),
+            *SMALL]
+    db = tmp_path / "optimize" / "study.db"
+    name = "optuna-tpe-6dof-3sensors-seed0"
+    first = subprocess.Popen(args)
+    deadline = time.time() + 300
+    done_before = {}
+    while time.time() < deadline and first.poll() is None:
+        time.sleep(0.5)
+        if db.exists():
+            try:
+                done_before = _completed_trials(db, name)
+            except Exception:  # the study may not exist yet
+                continue
+            if len(done_before) >= 5:
+                break
+    first.kill()
+    first.wait()
+    done_before = _completed_trials(db, name)
+    assert 5 <= len(done_before) < 30, len(done_before)
+    assert subprocess.run(args, check=False).returncode == 0
+    done_after = _completed_trials(db, name)
+    assert len(done_after) == 30
+    for number, record in done_before.items():
+        assert done_after[number] == record
+
+
+def test_demo_small(tmp_path, capsys):
+    assert main(["demo", "--scenarios", "1", "--budget", "3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    folder = tmp_path / "demo"
+    assert f"run folder: {folder.resolve()}" in out
+    per_seed = pd.read_csv(folder / "per_scenario.csv")
+    assert set(per_seed["layout"]) == {"poor", "augmented", "optimised"}
+    assert (folder / "per_scenario.parquet").exists()
+    text = (folder / "summary.md").read_text()
+    for png in ("stabilisation_ssi_cov_poor", "mac_optimised", "track_psd", "en13848_bands"):
+        path = folder / f"{png}.png"
+        assert path.read_bytes()[:4] == b"\x89PNG" and f"({png}.png)" in text
+
+
+@pytest.mark.slow
+def test_reproduce_thesis_case_1(tmp_path):
+    assert main(["reproduce-thesis", "--case", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    folder = tmp_path / "reproduce-thesis"
+    modes = pd.read_csv(folder / "case1_modes.csv")
+    assert len(modes) == 5 and (modes["ours err f [%]"].dropna() < 0.01).sum() >= 5
+    profile = pd.read_csv(folder / "case1_profile.csv", dtype={"table": str}).set_index("table")
+    assert profile.loc["4.2", "ours err f0 [%]"] < 0.1
+    assert profile.loc["4.3", "ours err Gd [%]"] < 0.01
+    assert profile.loc["4.4", "ours err f0 [%]"] < 0.5
+    noisy = pd.read_csv(folder / "case1_modes_snr20_model_update.csv")
+    assert len(noisy) >= 5 and noisy["err f [%]"].max() < 0.5
+    assert "Table 4.1" in (folder / "thesis_chapter4.md").read_text()
+
+
+def test_stabilisation_and_mac_plots(tmp_path):
     from estimators.oma import plscf, select_modes
     from estimators.spectra import csd_matrix
     from experiments.plots import plot_mac, plot_stabilisation

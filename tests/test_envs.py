@@ -155,9 +155,11 @@ def test_masked_actions_raise_naming_the_site():
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 def test_one_thousand_random_masked_episodes(env_id):
-    """Random valid actions on the small 6-DOF scenario; budgets of 4 sensors keep it fast."""
+    """Random valid actions on a tiny 6-DOF scenario (10 s at 50 Hz: this checks robustness,
+    not accuracy); budgets of 4 sensors keep it fast."""
     kwargs = {} if env_id == "railenv/ProcessingDesign-v0" else {"budget": 4, "min_sensors": 1}
-    env = gym.make(env_id, **SMALL_KWARGS, **kwargs)
+    env = gym.make(env_id, vehicle="6dof", scenario={"duration_s": 10.0, "fs_hz": 50.0},
+                   scenario_pool=4, **kwargs)
     rng = np.random.default_rng(1)
     rewards = []
     for episode in range(1000):

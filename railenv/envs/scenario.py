@@ -43,8 +43,9 @@ PROFILE_DX_M = 0.05
 #: Wavenumber band of the synthesized track [cycles/m]: 200 m (the longest EN 13848 D3
 #: wavelength, alignment) to 0.35 m, so every scored band has its full content.
 PROFILE_N_BAND = (1.0 / 200.0, 2.83)
-#: Size of the per-config cache of realised scenarios.
-CACHE_SIZE = 8
+#: Size of the per-config cache of realised scenarios (a 17-DOF, 300 s, 200 Hz scenario holds
+#: about 35 MB).
+CACHE_SIZE = 24
 
 
 def resolve_vehicle(vehicle) -> VehicleModel:
@@ -180,6 +181,17 @@ class ScenarioConfig:
                 if not 0 <= float(p) <= 1:
                     raise RailenvValueError(
                         f"fault_probabilities[{kind!r}][{cls!r}]={p!r} must be in [0, 1]")
+        object.__setattr__(self, "_cache", OrderedDict())
+
+    def __getstate__(self) -> dict:
+        """Pickle without the cache of realised scenarios (worker processes simulate their
+        own)."""
+        state = dict(self.__dict__)
+        state.pop("_cache", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
         object.__setattr__(self, "_cache", OrderedDict())
 
     @classmethod

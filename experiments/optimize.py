@@ -1,0 +1,332 @@
+"""``railenv optimize``: layout search — random, greedy, classical criteria, exhaustive, Optuna
+(TPE, NSGA-II) and MaskablePPO — on one objective: the mean score over fixed scenarios.
+
+Every method spends at most ``budget`` evaluations of distinct layouts (an evaluation is one
+layout scored on every objective scenario; repeats are served from a cache and not counted).
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from estimators.placement import (
+    effective_independence,
+    exponential_correlation,
+    greedy_information,
+    min_automac,
+)
+from railenv.envs import ProcessingConfig, ScenarioConfig, ScoreConfig, evaluate_on, realise
+from railenv.errors import RailenvValueError
+from railenv.sensors import Layout, candidate_sites
+
+logger = logging.getLogger(__name__)
+
+METHODS = ("random", "greedy", "efi", "efi-correlated", "automac", "d-optimal", "exhaustive",
+           "optuna-tpe", "optuna-nsga2", "maskable-ppo")
+CLASSICAL = ("efi", "efi-correlated", "automac", "d-optimal")
+
+
+class BudgetExhaustedError(Exception):
+    """Raised inside a search when it asks for one evaluation more than its budget."""
+
+
+@dataclass
+class LayoutObjective:
+    """Mean score of a layout over the scenarios ``seeds`` (cached per set of sites).
+
+    Attributes
+    ----------
+    history : list of dict
+        One row per distinct layout evaluated, in order: sites, score, every component.
+    memo : dict, optional
+        Results shared between objectives on the same scenarios (e.g. an exhaustive search's):
+        a layout found there is not recomputed but still counts as an evaluation here.
+    """
+
+    config: ScenarioConfig
+    seeds: list[int]
+    processing: ProcessingConfig
+    score: ScoreConfig
+    budget: int
+    history: list = field(default_factory=list)
+    memo: dict | None = None
+
+    def __post_init__(self) -> None:
+        self.site_names = candidate_sites(self.config.vehicle).names
+        self._cache: dict[frozenset, dict] = {}
+        self._lock = threading.Lock()
+        self.scenarios = [realise(self.config, s) for s in self.seeds]  # simulated once
+
+    def canonical(self, sites) -> tuple[str, ...]:
+        unknown = [s for s in sites if s not in self.site_names]
+        if unknown:
+            raise RailenvValueError(f"unknown sites {unknown}")
+        return tuple(sorted(set(sites), key=self.site_names.index))
+
+    @property
+    def n_evaluations(self) -> int:
+        return len(self._cache)
+
+    def terms(self, sites) -> dict:
+        """Mean of every score component; raises BudgetExhaustedError past the budget."""
+        key = frozenset(sites)
+        with self._lock:
+            if key in self._cache:
+                return self._cache[key]
+            if len(self._cache) >= self.budget:
+                raise BudgetExhaustedError
+            self._cache[key] = None  # reserve the slot (threads)
+        layout = Layout(self.canonical(sites), "candidate")
+        means = self.memo.get(key) if self.memo is not None else None
+        if means is None:
+            rows = [evaluate_on(layout, self.processing, s, self.score).score_terms
+                    for s in self.scenarios]
+            means = pd.DataFrame(rows).mean().to_dict()
+            if self.memo is not None:
+                self.memo[key] = means
+        with self._lock:
+            self._cache[key] = means
+            self.history.append({"evaluation": len(self.history) + 1,
+                                 "sites": ",".join(layout.sites), "n_sensors": len(layout),
+                                 **means})
+        return means
+
+    def __call__(self, sites) -> float:
+        return float(self.terms(sites)["score"])
+
+    def best(self) -> tuple[tuple[str, ...], float]:
+        done = [row for row in self.history if row is not None]
+        if not done:
+            raise RailenvValueError("no layout was evaluated (budget 0?)")
+        top = max(done, key=lambda r: (r["score"], -r["evaluation"]))
+        return tuple(top["sites"].split(",")), float(top["score"])
+
+
+def target_shapes(vehicle, target_max_hz: float) -> np.ndarray:
+    """Φ (n_sites, n_modes): the nominal model's modes below ``target_max_hz`` at every site."""
+    catalogue = candidate_sites(vehicle)
+    c, _ = catalogue.observation_matrices(catalogue.names)
+    modes = vehicle.modes()
+    keep = modes.frequencies_hz < target_max_hz
+    return c.astype(complex) @ modes.mode_shapes[:, keep]
+
+
+def classical_layout(method: str, vehicle, n_sensors: int, *, target_max_hz: float = 30.0,
+                     correlation_length_m: float = 2.0) -> tuple[str, ...]:
+    """The layout a classical criterion picks from the nominal model's shapes."""
+    phi = target_shapes(vehicle, target_max_hz)
+    catalogue = candidate_sites(vehicle)
+    if method == "efi":
+        chosen = effective_independence(phi, n_sensors)
+    elif method == "d-optimal":
+        chosen = greedy_information(phi, n_sensors)
+    elif method == "efi-correlated":
+        positions = np.array([[s.x_m, s.y_m] for s in catalogue])
+        sigma = exponential_correlation(positions, correlation_length_m)
+        chosen = greedy_information(phi, n_sensors, error_covariance=sigma + 1e-9 * np.eye(
+            len(catalogue)))
+    elif method == "automac":
+        chosen = min_automac(phi, n_sensors)
+    else:
+        raise RailenvValueError(f"method={method!r} is not a classical criterion {CLASSICAL}")
+    return tuple(catalogue.names[i] for i in sorted(chosen))
+
+
+def _random(objective: LayoutObjective, k: int, rng: np.random.Generator, bar) -> None:
+    names = objective.site_names
+    n_total = math.comb(len(names), k)
+    seen: set[frozenset] = set()
+    while len(seen) < min(objective.budget, n_total):
+        pick = frozenset(names[i] for i in rng.choice(len(names), k, replace=False))
+        if pick in seen:
+            continue
+        seen.add(pick)
+        objective(pick)
+        bar.update()
+
+
+def _greedy(objective: LayoutObjective, k: int, bar) -> None:
+    chosen: list[str] = []
+    while len(chosen) < k:
+        best, best_score = None, -np.inf
+        for site in objective.site_names:
+            if site in chosen:
+                continue
+            value = objective([*chosen, site])
+            bar.update()
+            if value > best_score:
+                best, best_score = site, value
+        chosen.append(best)
+
+
+def _exhaustive(objective: LayoutObjective, k: int, bar) -> None:
+    n_total = math.comb(len(objective.site_names), k)
+    if n_total > objective.budget:
+        raise RailenvValueError(
+            f"impossible budget: exhaustive search of {k} of {len(objective.site_names)} sites "
+            f"needs {n_total} evaluations, --budget is {objective.budget}")
+    for combo in itertools.combinations(objective.site_names, k):
+        objective(combo)
+        bar.update()
+
+
+def check_storage(storage: str):
+    """Open an Optuna storage URL; an unreachable one raises a one-line ValueError."""
+    import optuna
+
+    try:
+        return optuna.storages.get_storage(storage)
+    except Exception as error:  # sqlalchemy and drivers raise many kinds; name the URL
+        raise RailenvValueError(f"--storage {storage!r} is not usable: "
+                                f"{type(error).__name__}: {error}".splitlines()[0]) from None
+
+
+def open_study(storage: str | None, name: str, directions: list[str], sampler):
+    """Create or load an Optuna study (in memory when ``storage`` is None). Trials a killed
+    run left RUNNING are marked FAIL (their results were never stored)."""
+    import optuna
+
+    backend = check_storage(storage) if storage is not None else None
+    study = optuna.create_study(storage=backend, study_name=name, directions=directions,
+                                sampler=sampler, load_if_exists=backend is not None)
+    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        study._storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
+    return study
+
+
+def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage: str,
+            study_name: str, workers: int, bar) -> object:
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    names = objective.site_names
+    if method == "optuna-tpe":
+        sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=20, multivariate=True)
+        study = open_study(storage, study_name, ["maximize"], sampler)
+
+        def run(trial):
+            weights = [trial.suggest_float(f"w_{s}", 0.0, 1.0) for s in names]
+            order = np.argsort(-np.asarray(weights), kind="stable")[:k]
+            sites = [names[i] for i in sorted(order)]
+            terms = objective.terms(sites)
+            trial.set_user_attr("sites", ",".join(sites))
+            bar.update()
+            return float(terms["score"])
+    else:
+        sampler = optuna.samplers.NSGAIISampler(seed=seed, population_size=20)
+        study = open_study(storage, study_name, ["maximize", "minimize"], sampler)
+
+        def run(trial):
+            sites = [s for s in names if trial.suggest_categorical(f"use_{s}", [0, 1])]
+            trial.set_user_attr("sites", ",".join(sites))
+            bar.update()
+            if not sites:
+                return 0.0, 0.0
+            terms = objective.terms(sites)
+            return float(terms["score"] + terms["sensor_cost"]), float(terms["sensor_cost"])
+
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    remaining = max(objective.budget - len(done), 0)
+    # finished trials of an earlier (killed) run are in the study: count them, do not redo them
+    objective.budget = max(objective.budget - len(done), 0) + objective.n_evaluations
+    bar.update(len(done))
+    if remaining:
+        study.optimize(run, n_trials=remaining, n_jobs=workers,
+                       catch=(BudgetExhaustedError,))
+    return study
+
+
+def _maskable_ppo(objective: LayoutObjective, k: int, seed: int, bar) -> None:
+    import gymnasium as gym
+    from sb3_contrib import MaskablePPO
+    from sb3_contrib.common.maskable.utils import get_action_masks
+
+    env = gym.make("railenv/SensorLayout-v0", vehicle=objective.config.vehicle,
+                   scenario=objective.config, processing=objective.processing,
+                   score=objective.score, budget=k, min_sensors=k,
+                   scenario_pool=len(objective.seeds))
+    n_steps = max(8 * k, 32)
+    model = MaskablePPO("MultiInputPolicy", env, n_steps=n_steps, batch_size=n_steps,
+                        seed=seed, verbose=0, device="cpu")
+    episodes = max(objective.budget - 1, 1)
+    model.learn(total_timesteps=episodes * k)
+    bar.update(episodes)
+    obs, _ = env.reset(seed=seed)
+    done = False
+    while not done:
+        action, _ = model.predict(obs, action_masks=get_action_masks(env), deterministic=True)
+        obs, _, done, _, _ = env.step(int(action))
+    objective(env.unwrapped._placed_sites())
+
+
+def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed: int = 0,
+               storage: str | None = None, study_name: str = "railenv", workers: int = 1,
+               progress: bool = True, correlation_length_m: float = 2.0) -> dict:
+    """Run ``method`` within ``objective.budget`` evaluations; returns the best layout, its
+    score and, for NSGA-II, the Pareto front (DataFrame)."""
+    if method not in METHODS:
+        raise RailenvValueError(f"--method {method!r}; choose one of {', '.join(METHODS)}")
+    n_sites = len(objective.site_names)
+    if not 1 <= n_sensors <= n_sites:
+        raise RailenvValueError(
+            f"--sensors {n_sensors}: the vehicle has {n_sites} candidate sites (1..{n_sites})")
+    if objective.budget < 1:
+        raise RailenvValueError(f"--budget {objective.budget}: impossible budget, need >= 1")
+    bar = tqdm(total=objective.budget, desc=method, disable=not progress, unit="eval")
+    result: dict = {"method": method}
+    try:
+        if method == "random":
+            _random(objective, n_sensors, np.random.default_rng(seed), bar)
+        elif method == "greedy":
+            _greedy(objective, n_sensors, bar)
+        elif method == "exhaustive":
+            _exhaustive(objective, n_sensors, bar)
+        elif method in CLASSICAL:
+            objective(classical_layout(method, objective.config.vehicle, n_sensors,
+                                       target_max_hz=objective.score.target_max_hz,
+                                       correlation_length_m=correlation_length_m))
+            bar.update()
+        elif method == "maskable-ppo":
+            _maskable_ppo(objective, n_sensors, seed, bar)
+        else:
+            study = _optuna(objective, method, n_sensors, seed, storage, study_name, workers,
+                            bar)
+            result["study"] = study
+            if method == "optuna-nsga2":
+                result["pareto"] = pd.DataFrame([
+                    {"trial": t.number, "sites": t.user_attrs.get("sites", ""),
+                     "accuracy": t.values[0], "sensor_cost": t.values[1]}
+                    for t in study.best_trials]).sort_values("sensor_cost")
+            _merge_study_history(objective, study)
+    except BudgetExhaustedError:
+        logger.info("%s: budget of %d evaluations used", method, objective.budget)
+    finally:
+        bar.close()
+    sites, score = objective.best()
+    result.update({"sites": sites, "score": score, "n_evaluations": objective.n_evaluations})
+    return result
+
+
+def _merge_study_history(objective: LayoutObjective, study) -> None:
+    """Trials finished by an earlier run are in the study but not in this process's
+    history: add them (sites and objective value) so the best layout counts them."""
+    import optuna
+
+    have = {row["sites"] for row in objective.history}
+    for trial in study.trials:
+        sites = trial.user_attrs.get("sites")
+        if trial.state != optuna.trial.TrialState.COMPLETE or not sites or sites in have:
+            continue
+        score = trial.values[0] - (trial.values[1] if len(trial.values) > 1 else 0.0)
+        objective.history.append({"evaluation": len(objective.history) + 1, "sites": sites,
+                                  "n_sensors": len(sites.split(",")), "score": score,
+                                  "from_earlier_run": True})
+        have.add(sites)
