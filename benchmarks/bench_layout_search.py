@@ -13,19 +13,9 @@ from __future__ import annotations
 
 import time
 
-from experiments.optimize import LayoutObjective, run_search
-from railenv.envs import ProcessingConfig, ScenarioConfig, ScoreConfig
-from railenv.envs.base import ENV_SCENARIO_DEFAULTS
-
-N_SENSORS = 5
-BUDGET = 1000
-
-
-def problem(memo=None, budget=BUDGET):
-    config = ScenarioConfig(vehicle="6dof", duration_s=10.0, fs_hz=50.0,
-                            **ENV_SCENARIO_DEFAULTS)
-    processing = ProcessingConfig.default_for(config.vehicle, fs_hz=50.0)
-    return LayoutObjective(config, [0], processing, ScoreConfig(), budget, memo=memo)
+from experiments.optimize import REFERENCE_SENSORS as N_SENSORS
+from experiments.optimize import reference_problem as problem
+from experiments.optimize import run_search
 
 
 def main() -> None:

@@ -330,3 +330,18 @@ def _merge_study_history(objective: LayoutObjective, study) -> None:
                                   "n_sensors": len(sites.split(",")), "score": score,
                                   "from_earlier_run": True})
         have.add(sites)
+
+
+#: The reference search problem of the layout-search benchmark and test: the 6-DOF vehicle,
+#: its 19 candidate sites, 5 sensors (11,628 layouts), one tiny scenario (10 s at 50 Hz,
+#: env defaults otherwise), where exhaustive search gives the optimum.
+REFERENCE_SENSORS = 5
+
+
+def reference_problem(memo: dict | None = None, budget: int = 1000) -> LayoutObjective:
+    from railenv.envs.base import ENV_SCENARIO_DEFAULTS
+
+    config = ScenarioConfig(vehicle="6dof", duration_s=10.0, fs_hz=50.0,
+                            **ENV_SCENARIO_DEFAULTS)
+    processing = ProcessingConfig.default_for(config.vehicle, fs_hz=50.0)
+    return LayoutObjective(config, [0], processing, ScoreConfig(), budget, memo=memo)

@@ -127,19 +127,26 @@ def oma_estimate(case: Case):
 
 
 def modal_rows(case: Case, estimated) -> pd.DataFrame:
-    """Thesis modal table beside ours: each thesis row matched to our nearest mode."""
-    rows = []
+    """Thesis modal table beside ours. Each thesis row is matched to the nearest mode of our
+    model (our reference: the 17-DOF damping ratios of Table 3.9 are not reproducible from
+    Table 3.7) and that to our nearest estimate; each side's error is against its own
+    reference. Coincident modes share their reference and estimate."""
+    truth = case.factory().modes()
     ours_f = np.array([m[0] for m in estimated]) if estimated else np.zeros(0)
+    rows = []
     for f_ref, f_est, z_ref, z_est in THESIS_MODES[case.number]:
-        row = {"f_ref [Hz]": f_ref, "thesis f_est": f_est, "thesis err f [%]": _pct(f_est, f_ref),
-               "zeta_ref [%]": z_ref, "thesis zeta_est": z_est,
-               "thesis err zeta [%]": _pct(z_est, z_ref)}
+        i = int(np.argmin(np.abs(truth.frequencies_hz - f_ref)))
+        f_true, z_true = truth.frequencies_hz[i], 100 * truth.damping_ratios[i]
+        row = {"thesis f_ref [Hz]": f_ref, "thesis f_est": f_est,
+               "thesis err f [%]": _pct(f_est, f_ref), "thesis zeta_ref [%]": z_ref,
+               "thesis zeta_est": z_est, "thesis err zeta [%]": _pct(z_est, z_ref),
+               "ours f_ref [Hz]": f_true, "ours zeta_ref [%]": z_true}
         if ours_f.size:
-            j = int(np.argmin(np.abs(ours_f - f_ref)))
+            j = int(np.argmin(np.abs(ours_f - f_true)))
             f_o, z_o = estimated[j][0], 100 * estimated[j][1]
-            if abs(f_o / f_ref - 1) < 0.05:
-                row.update({"ours f_est": f_o, "ours err f [%]": _pct(f_o, f_ref),
-                            "ours zeta_est": z_o, "ours err zeta [%]": _pct(z_o, z_ref)})
+            if abs(f_o / f_true - 1) < 0.05:
+                row.update({"ours f_est": f_o, "ours err f [%]": _pct(f_o, f_true),
+                            "ours zeta_est": z_o, "ours err zeta [%]": _pct(z_o, z_true)})
         rows.append(row)
     return pd.DataFrame(rows)
 
