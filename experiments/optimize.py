@@ -102,10 +102,15 @@ class LayoutObjective:
     def __call__(self, sites) -> float:
         return float(self.terms(sites)["score"])
 
-    def best(self) -> tuple[tuple[str, ...], float]:
-        done = [row for row in self.history if row is not None]
+    def best(self, n_sensors: int | None = None) -> tuple[tuple[str, ...], float]:
+        """The best layout evaluated (with exactly ``n_sensors`` sensors if given: greedy
+        search also scores its smaller intermediate layouts)."""
+        done = [row for row in self.history if row is not None
+                and (n_sensors is None or row["n_sensors"] == n_sensors)]
         if not done:
-            raise RailenvValueError("no layout was evaluated (budget 0?)")
+            raise RailenvValueError(
+                "no layout was evaluated" + (f" with {n_sensors} sensors" if n_sensors else "")
+                + f" within the budget of {self.budget} (greedy needs about n_sites × sensors)")
         top = max(done, key=lambda r: (r["score"], -r["evaluation"]))
         return tuple(top["sites"].split(",")), float(top["score"])
 
@@ -209,13 +214,19 @@ def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     names = objective.site_names
     if method == "optuna-tpe":
-        sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=20, multivariate=True)
+        # k categorical slots; a repeated site is replaced by the next unused one (cyclic
+        # catalogue order). On the reference problem this reached the exhaustive optimum in
+        # 1,000 trials, where one weight per site (top-k) stalled at 81 %.
+        sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=50, multivariate=True)
         study = open_study(storage, study_name, ["maximize"], sampler)
 
         def run(trial):
-            weights = [trial.suggest_float(f"w_{s}", 0.0, 1.0) for s in names]
-            order = np.argsort(-np.asarray(weights), kind="stable")[:k]
-            sites = [names[i] for i in sorted(order)]
+            sites: list[str] = []
+            for slot in range(k):
+                site = trial.suggest_categorical(f"slot{slot}", names)
+                start = names.index(site)
+                site = next(s for s in names[start:] + names[:start] if s not in sites)
+                sites.append(site)
             terms = objective.terms(sites)
             trial.set_user_attr("sites", ",".join(sites))
             bar.update()
@@ -310,7 +321,7 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
         logger.info("%s: budget of %d evaluations used", method, objective.budget)
     finally:
         bar.close()
-    sites, score = objective.best()
+    sites, score = objective.best(None if method == "optuna-nsga2" else n_sensors)
     result.update({"sites": sites, "score": score, "n_evaluations": objective.n_evaluations})
     return result
 
