@@ -132,6 +132,20 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from experiments.learning import train_command
+
+    train_command(args)
+    return 0
+
+
+def _cmd_evaluate_estimator(args: argparse.Namespace) -> int:
+    from experiments.learning import evaluate_command
+
+    evaluate_command(args)
+    return 0
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -189,6 +203,34 @@ def build_parser() -> argparse.ArgumentParser:
     optimize.add_argument("--storage", default=None,
                           help="Optuna storage URL (default sqlite file in the run folder)")
     optimize.set_defaults(func=_cmd_optimize, scenarios=2)
+    trainer = sub.add_parser("train-estimator", parents=[common],
+                             help="train a learned track estimator on simulated scenarios")
+    trainer.add_argument("--vehicle", default="17dof", choices=("6dof", "10dof", "17dof"))
+    trainer.add_argument("--layout", default="poor", help="layout preset (default poor)")
+    trainer.add_argument("--target", default="band_rms", choices=("band_rms", "psd", "class"))
+    trainer.add_argument("--samples", type=_positive_int, default=200,
+                         help="training scenarios (default 200)")
+    trainer.add_argument("--speed", default="15,25", help="training speed range [m/s]")
+    trainer.add_argument("--duration", type=float, default=120.0,
+                         help="record length [s] (default 120)")
+    trainer.add_argument("--scatter", type=float, default=0.0,
+                         help="parameter scatter of the training vehicles (default 0)")
+    trainer.add_argument("--epochs", type=_positive_int, default=400)
+    trainer.add_argument("--device", default="cpu")
+    trainer.add_argument("--workers", type=_positive_int, default=1)
+    trainer.set_defaults(func=_cmd_train)
+    evaluator = sub.add_parser("evaluate-estimator", parents=[common],
+                               help="learned vs physics-based track estimators, held out")
+    evaluator.add_argument("--model", type=Path, required=True,
+                           help="folder written by train-estimator (…/model)")
+    evaluator.add_argument("--scenarios", type=_positive_int, default=20)
+    evaluator.add_argument("--speed", default="28,33", help="held-out speed range [m/s]")
+    evaluator.add_argument("--scatter", type=float, default=0.1,
+                           help="parameter scatter of the held-out vehicles (default 0.1)")
+    evaluator.add_argument("--classes", default=None,
+                           help="held-out classes, comma-separated (default: the training "
+                                "classes)")
+    evaluator.set_defaults(func=_cmd_evaluate_estimator)
     return parser
 
 

@@ -183,15 +183,21 @@ def _exhaustive(objective: LayoutObjective, k: int, bar) -> None:
         bar.update()
 
 
+_STORAGES: dict = {}
+
+
 def check_storage(storage: str):
-    """Open an Optuna storage URL; an unreachable one raises a one-line ValueError."""
+    """Open an Optuna storage URL once per process (reused afterwards); an unreachable one
+    raises a one-line ValueError."""
     import optuna
 
-    try:
-        return optuna.storages.get_storage(storage)
-    except Exception as error:  # sqlalchemy and drivers raise many kinds; name the URL
-        raise RailenvValueError(f"--storage {storage!r} is not usable: "
-                                f"{type(error).__name__}: {error}".splitlines()[0]) from None
+    if storage not in _STORAGES:
+        try:
+            _STORAGES[storage] = optuna.storages.get_storage(storage)
+        except Exception as error:  # sqlalchemy and drivers raise many kinds; name the URL
+            raise RailenvValueError(f"--storage {storage!r} is not usable: "
+                                    f"{type(error).__name__}: {error}".splitlines()[0]) from None
+    return _STORAGES[storage]
 
 
 def open_study(storage: str | None, name: str, directions: list[str], sampler):
@@ -228,7 +234,7 @@ def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage:
                 site = next(s for s in names[start:] + names[:start] if s not in sites)
                 sites.append(site)
             terms = objective.terms(sites)
-            trial.set_user_attr("sites", ",".join(sites))
+            trial.set_user_attr("sites", ",".join(objective.canonical(sites)))
             bar.update()
             return float(terms["score"])
     else:
@@ -237,7 +243,7 @@ def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage:
 
         def run(trial):
             sites = [s for s in names if trial.suggest_categorical(f"use_{s}", [0, 1])]
-            trial.set_user_attr("sites", ",".join(sites))
+            trial.set_user_attr("sites", ",".join(objective.canonical(sites)))
             bar.update()
             if not sites:
                 return 0.0, 0.0

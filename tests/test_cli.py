@@ -77,11 +77,21 @@ def test_optimize_methods_write_their_results(tmp_path, method):
 
 
 def _completed_trials(db, name):
-    import optuna
+    """{trial number: (params, value)} of the finished trials, read with sqlite3 directly
+    (an Optuna storage opened here while the command creates the schema would race it)."""
+    import sqlite3
 
-    study = optuna.load_study(study_name=name, storage=f"sqlite:///{db}")
-    return {t.number: (t.params, t.value) for t in study.trials
-            if t.state == optuna.trial.TrialState.COMPLETE}
+    with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30) as connection:
+        rows = connection.execute(
+            "SELECT t.number, tp.param_name, tp.param_value, tv.value FROM trials t "
+            "JOIN studies s ON s.study_id = t.study_id "
+            "JOIN trial_values tv ON tv.trial_id = t.trial_id "
+            "JOIN trial_params tp ON tp.trial_id = t.trial_id "
+            "WHERE s.study_name = ? AND t.state = 'COMPLETE'", (name,)).fetchall()
+    trials: dict = {}
+    for number, param, value, objective in rows:
+        trials.setdefault(number, ({}, objective))[0][param] = value
+    return trials
 
 
 @pytest.mark.slow
@@ -99,7 +109,7 @@ def test_killed_optimize_resumes_its_study_without_losing_trials(tmp_path):
         if db.exists():
             try:
                 done_before = _completed_trials(db, name)
-            except Exception:  # the study may not exist yet
+            except Exception:  # the schema may not exist yet
                 continue
             if len(done_before) >= 5:
                 break

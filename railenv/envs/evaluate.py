@@ -79,18 +79,18 @@ def as_layout(layout, vehicle) -> Layout:
         f"layout must be a Layout, a preset name or a sequence of site names, got {type(layout)}")
 
 
-def _true_rail(scenario: Scenario, rail: str, positions_m: np.ndarray) -> np.ndarray:
+def true_rail(scenario: Scenario, rail: str, positions_m: np.ndarray) -> np.ndarray:
     profile = scenario.profile
     return np.interp(positions_m, profile.x_m, profile.rail(rail), period=profile.length_m)
 
 
-def _true_band_rms(scenario: Scenario, rail: str, band: str) -> float:
+def true_band_rms(scenario: Scenario, rail: str, band: str) -> float:
     """Band-filtered RMS of a true rail over the section the run covered (cached)."""
     cache = scenario.__dict__.setdefault("_band_rms", {})
     if (rail, band) not in cache:
         pos = scenario.response.track_position_m
         grid = np.arange(pos.min(), pos.max(), TRACK_DX_M)
-        values = _true_rail(scenario, rail, grid)
+        values = true_rail(scenario, rail, grid)
         cache[(rail, band)] = float(band_filter(values, TRACK_DX_M, band).std())
     return cache[(rail, band)]
 
@@ -115,7 +115,7 @@ def _classify(estimate, scenario: Scenario, family: str):
         return None
 
 
-def _track_scores(identification: Identification, scenario: Scenario, config: ScoreConfig):
+def track_scores(identification: Identification, scenario: Scenario, config: ScoreConfig):
     estimate = identification.track
     tol = TOLERANCES[config.tolerance]["longitudinal_level"]
     if estimate is None:
@@ -129,7 +129,7 @@ def _track_scores(identification: Identification, scenario: Scenario, config: Sc
         j = int(np.argmin([abs(c.x_m - origin) for c in contacts]))
         positions = estimate.x_m[window] + scenario.response.track_position_m[0, j]
         for rail, values in estimate.rails.items():
-            truth = _true_rail(scenario, rail, positions)
+            truth = true_rail(scenario, rail, positions)
             table = compare(truth, values[window], estimate.dx_m, tolerance=config.tolerance,
                             bands=config.bands)
             for _, row in table.iterrows():
@@ -142,7 +142,7 @@ def _track_scores(identification: Identification, scenario: Scenario, config: Sc
         for band in config.bands:
             rms_est = _psd_band_rms(estimate, band)
             # the estimators give one profile PSD for both rails: compare with their mean RMS
-            rms_true = float(np.mean([_true_band_rms(scenario, r, band) for r in rails]))
+            rms_true = float(np.mean([true_band_rms(scenario, r, band) for r in rails]))
             ratio = rms_est / rms_true
             ok = bool(np.isfinite(ratio) and abs(ratio - 1) <= tol[band][0])
             rows.append({"rail": "+".join(rails), "band": band, "rms_true_m": rms_true,
@@ -189,7 +189,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
                          reference_groups=groups)
     terms = modal_terms(pairing.pairs, pairing.mac, f_ref, z_ref, modal.frequencies_hz,
                         modal.damping_ratios, config)
-    track_terms, track_table = _track_scores(result, scenario, config)
+    track_terms, track_table = track_scores(result, scenario, config)
     catalogue = candidate_sites(scenario.nominal)
     cost = sensor_cost([catalogue[s].cost_class for s in layout.sites], config)
     modal_part = weighted_mean(terms, config.modal_weights)

@@ -1,0 +1,97 @@
+"""Learned estimators: datasets regenerate bit for bit, training lowers the validation loss,
+a saved model predicts identically after loading, and the CLI runs end to end."""
+
+import numpy as np
+import pytest
+
+from estimators.learned.dataset import DatasetSpec, generate, load, regenerate, save
+from estimators.learned.models import TrainConfig, train
+from estimators.learned.models import load as load_model
+
+TINY = {"vehicle": "6dof", "duration_s": 10.0, "fs_hz": 50.0, "speed_mps": [15.0, 25.0],
+        "parameter_scatter": 0.1}
+SITES = ("Z1", "bogie1_centre", "body_axle1")
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    spec = DatasetSpec(TINY, SITES, tuple(range(40)))
+    dataset = generate(spec)
+    folder = tmp_path_factory.mktemp("dataset")
+    save(dataset, folder)
+    return dataset, folder
+
+
+def test_dataset_shapes_and_regeneration_from_the_manifest_is_bit_identical(tiny_dataset):
+    dataset, folder = tiny_dataset
+    assert dataset.arrays["features"].shape == (40, 3 * 24 + 1)
+    assert dataset.arrays["band_rms"].shape == (40, 3)  # centre rail × D1-D3 (half car)
+    assert dataset.rails == ("centre",) and dataset.classes == ("A", "B", "C")
+    assert np.all(np.isfinite(dataset.arrays["features"]))
+    again = load(folder)
+    assert again.digest() == dataset.digest()
+    rebuilt, identical = regenerate(folder)
+    assert identical
+    for name, array in dataset.arrays.items():
+        np.testing.assert_array_equal(rebuilt.arrays[name], array)
+    # the workers do not change the data
+    parallel = generate(DatasetSpec(TINY, SITES, tuple(range(6))), workers=2)
+    serial = generate(DatasetSpec(TINY, SITES, tuple(range(6))))
+    assert parallel.digest() == serial.digest()
+
+
+def test_training_lowers_the_validation_loss_and_checkpoints_round_trip(tiny_dataset, tmp_path):
+    """40 tiny scenarios, 8 held for validation: the best validation loss is under half the
+    first epoch's (measured 0.15 of it with seed 0; 0.15-0.50 over seeds 0-5, whose
+    validation splits differ)."""
+    dataset, _ = tiny_dataset
+    estimator = train(dataset, TrainConfig(max_epochs=150, seed=0))
+    history = estimator.history
+    assert history["best_validation_loss"] < 0.5 * history["validation_loss"][0]
+    again = train(dataset, TrainConfig(max_epochs=150, seed=0))
+    assert again.history["validation_loss"] == history["validation_loss"]  # deterministic
+    loaded = load_model(estimator.save(tmp_path / "model"))
+    features = dataset.arrays["features"]
+    np.testing.assert_array_equal(loaded.predict_features(features),
+                                  estimator.predict_features(features))
+    with pytest.raises(ValueError, match="target"):
+        TrainConfig(target="speed")
+
+
+def test_learned_estimator_reads_recordings_like_the_physics_estimators(tiny_dataset):
+    """The band-RMS model on a recording of its layout; a PSD model gives a
+    ProfilePSDEstimate, the interface of Gonzalez and FRF inversion."""
+    import railenv
+    from estimators.track.gonzalez import ProfilePSDEstimate
+    from railenv.envs.scenario import measurement_rng, realise
+
+    dataset, _ = tiny_dataset
+    scenario = realise(dataset.spec.config(), 3)
+    recording = railenv.measure(scenario.response, railenv.Layout(SITES),
+                                snr_db=scenario.snr_db, rng=measurement_rng(3))
+    rms = train(dataset, TrainConfig(max_epochs=50)).band_rms(recording)
+    assert set(rms) == {("centre", b) for b in ("D1", "D2", "D3")}
+    assert all(0 < v < 0.1 for v in rms.values())
+    psd_model = train(dataset, TrainConfig(target="psd", max_epochs=50))
+    estimate = psd_model.profile_psd(recording)
+    assert isinstance(estimate, ProfilePSDEstimate) and np.all(estimate.psd_temporal > 0)
+    with pytest.raises(ValueError, match="lacks"):
+        psd_model.profile_psd(railenv.measure(scenario.response, railenv.Layout(("Z1",)),
+                                              rng=measurement_rng(3)))
+
+
+def test_train_and_evaluate_estimator_commands(tmp_path):
+    import pandas as pd
+
+    from experiments.cli import main
+
+    assert main(["train-estimator", "--vehicle", "6dof", "--samples", "20", "--duration", "10",
+                 "--epochs", "30", "--out", str(tmp_path), "--quiet"]) == 0
+    model = tmp_path / "train-estimator" / "model"
+    assert (model / "model.pt").exists() and (model / "config.json").exists()
+    assert (tmp_path / "train-estimator" / "training_loss.png").exists()
+    assert main(["evaluate-estimator", "--model", str(model), "--scenarios", "2",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    summary = pd.read_csv(tmp_path / "evaluate-estimator" / "summary.csv")
+    assert {"learned", "gonzalez", "axle_box", "frf_inversion"} <= set(summary["estimator"])
+    assert (tmp_path / "evaluate-estimator" / "held_out_errors.png").exists()
