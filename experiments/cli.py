@@ -47,8 +47,15 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     layouts = parse_layouts(args.layouts, config.vehicle)
     seeds = scenario_seeds(args.seed, args.scenarios)
     folder = run_folder(args.out, "compare")
+    processing = None
+    if args.learned_model is not None:
+        from railenv.envs import ProcessingConfig
+
+        processing = ProcessingConfig.default_for(config.vehicle, fs_hz=float(config.fs_hz),
+                                                  track_estimator="learned",
+                                                  learned_model=str(args.learned_model))
     per_seed = compare_layouts(layouts, config, seeds, workers=args.workers,
-                               progress=not args.quiet)
+                               progress=not args.quiet, processing=processing)
     summary = summarise(per_seed)
     table = wide_summary(summary)
     files = write_table(per_seed, folder, "per_scenario") + write_table(summary, folder,
@@ -193,6 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
                              help="score layouts on the same scenarios (mean and 95 %% CI)")
     compare.add_argument("--layouts", default="poor,augmented",
                          help="comma-separated presets (poor, augmented, full) or .toml files")
+    compare.add_argument("--learned-model", type=Path, default=None,
+                         help="score the track with a learned estimator (train-estimator's "
+                              "model folder) instead of the default source fit")
     compare.set_defaults(func=_cmd_compare)
     optimize = sub.add_parser("optimize", parents=[common, scenario], help="layout search")
     optimize.add_argument("--method", required=True, choices=METHODS)

@@ -95,3 +95,40 @@ def test_train_and_evaluate_estimator_commands(tmp_path):
     summary = pd.read_csv(tmp_path / "evaluate-estimator" / "summary.csv")
     assert {"learned", "gonzalez", "axle_box", "frf_inversion"} <= set(summary["estimator"])
     assert (tmp_path / "evaluate-estimator" / "held_out_errors.png").exists()
+
+
+def test_the_envs_and_compare_use_a_learned_model(tiny_dataset, tmp_path):
+    """ProcessingDesign-v0 unmasks the ``learned`` track estimator when given a model whose
+    sites the layout has, and scores its band RMS; ``railenv compare --learned-model`` too."""
+    import gymnasium as gym
+    import pandas as pd
+
+    from experiments.cli import main
+    from railenv.envs import PROCESSING_FIELDS, PROCESSING_OPTIONS, ProcessingConfig
+
+    dataset, _ = tiny_dataset
+    folder = train(dataset, TrainConfig(max_epochs=30)).save(tmp_path / "model")
+    scenario = {k: tuple(v) if isinstance(v, list) else v for k, v in TINY.items()
+                if k != "vehicle"}
+    env = gym.make("railenv/ProcessingDesign-v0", vehicle="6dof", scenario=scenario,
+                   layout=list(SITES), learned_model=str(folder)).unwrapped
+    _, info = env.reset(seed=0)
+    learned = PROCESSING_OPTIONS["track_estimator"].index("learned")
+    offset = sum(len(PROCESSING_OPTIONS[f]) for f in
+                 PROCESSING_FIELDS[:PROCESSING_FIELDS.index("track_estimator")])
+    assert info["action_mask"][offset + learned]
+    action = ProcessingConfig.default_for(env.vehicle).to_action()
+    action[PROCESSING_FIELDS.index("track_estimator")] = learned
+    _, reward, _, _, info = env.step(action)
+    assert info["processing"]["track_estimator"] == "learned" and np.isfinite(reward)
+    assert env.last_evaluation.track_table["note"].str.contains("learned").all()
+    plain = gym.make("railenv/ProcessingDesign-v0", vehicle="6dof", scenario=scenario,
+                     layout=list(SITES)).unwrapped
+    assert not plain.reset(seed=0)[1]["action_mask"][offset + learned]
+    layout = tmp_path / "sites.toml"
+    layout.write_text('name = "sites"\nsites = ["Z1", "bogie1_centre", "body_axle1"]\n')
+    assert main(["compare", "--vehicle", "6dof", "--duration", "10", "--layouts", str(layout),
+                 "--scenarios", "2", "--learned-model", str(folder), "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    per_seed = pd.read_csv(tmp_path / "compare" / "per_scenario.csv")
+    assert per_seed["track_band_rms"].notna().all()

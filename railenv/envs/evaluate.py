@@ -16,7 +16,7 @@ import pandas as pd
 
 from estimators.metrics import pair_modes, repeated_groups
 from estimators.track.axle_box import RailProfileEstimate
-from railenv.envs.identify import Identification, identify
+from railenv.envs.identify import BandRMSEstimate, Identification, identify
 from railenv.envs.processing import ProcessingConfig
 from railenv.envs.scenario import Scenario, ScenarioConfig, measurement_rng, realise
 from railenv.envs.scoring import (
@@ -105,6 +105,8 @@ def _psd_band_rms(estimate, band: str) -> float:
 
 
 def _classify(estimate, scenario: Scenario, family: str):
+    if isinstance(estimate, BandRMSEstimate):
+        return None  # band RMS alone does not give the class
     try:
         if isinstance(estimate, RailProfileEstimate):
             rail = "left" if "left" in estimate.rails else next(iter(estimate.rails))
@@ -122,7 +124,16 @@ def track_scores(identification: Identification, scenario: Scenario, config: Sco
         terms = dict.fromkeys(("bands_within_tolerance", "band_rms", "class_correct"), 0.0)
         return terms, pd.DataFrame(columns=["rail", "band", "rms_true_m", "rms_est_m", "pass"])
     rows = []
-    if isinstance(estimate, RailProfileEstimate):
+    if isinstance(estimate, BandRMSEstimate):
+        for (rail, band), rms_est in estimate.values.items():
+            if band not in config.bands:
+                continue
+            rms_true = true_band_rms(scenario, rail, band)
+            ratio = rms_est / rms_true
+            rows.append({"rail": rail, "band": band, "rms_true_m": rms_true,
+                         "rms_est_m": rms_est, "pass": bool(abs(ratio - 1) <= tol[band][0]),
+                         "note": "learned band RMS (no coherence to test)"})
+    elif isinstance(estimate, RailProfileEstimate):
         window = estimate.common_range()
         origin = estimate.info["origin_x_m"]
         contacts = scenario.nominal.contacts

@@ -159,10 +159,29 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
                           recording.channel_names)
 
 
+_LEARNED: dict = {}
+
+
+def learned_estimator(path: str):
+    """A saved learned estimator, loaded once per process (torch is imported here only)."""
+    if path not in _LEARNED:
+        from estimators.learned.models import load
+
+        _LEARNED[path] = load(path)
+    return _LEARNED[path]
+
+
 def _track(recording, processing, nominal, coherence, spectra, speed, calibration_speed,
            c_dof, c_rail):
     kind = processing.track_estimator
     try:
+        if kind == "learned":
+            model = learned_estimator(processing.learned_model)
+            if model.config.target == "psd":
+                return model.profile_psd(recording), ""
+            if model.config.target == "band_rms":
+                return BandRMSEstimate(model.band_rms(recording)), ""
+            return None, "learned: a class model gives no band RMS or PSD to score"
         if kind == "axle_box":
             return axle_box_profile(recording), ""
         if kind == "frf_inversion":
@@ -172,6 +191,14 @@ def _track(recording, processing, nominal, coherence, spectra, speed, calibratio
             spectra), ""
     except EstimatorValueError as error:
         return None, f"{kind}: {error}"
+
+
+@dataclass(frozen=True)
+class BandRMSEstimate:
+    """Band RMS [m] per (rail, EN 13848 band) given directly by an estimator (learned
+    band-RMS models)."""
+
+    values: dict
 
 
 #: Lines of the analytic profile PSD of ``source_fit`` (log-spaced) [Hz].

@@ -160,7 +160,7 @@ class LayoutDesignEnv(RailenvBase):
             if a == n or len(self._order) >= self.budget:
                 self._phase = 1
                 classes = [self.site_classes[i] for i in self._order]
-                self._field_masks = processing_mask(classes)
+                self._field_masks = processing_mask(classes, self._placed_sites())
         else:
             i = self._phase - 1
             name = PROCESSING_FIELDS[i]

@@ -16,7 +16,7 @@ from railenv.errors import RailenvValueError
 OMA_METHODS = ("model_update", "ssi_cov", "plscf_classic", "plscf_correlated",
                "plscf_lag_offset")
 SPECTRAL_METHODS = ("welch", "correlogram")
-TRACK_ESTIMATORS = ("source_fit", "axle_box", "gonzalez", "frf_inversion")
+TRACK_ESTIMATORS = ("source_fit", "axle_box", "gonzalez", "frf_inversion", "learned")
 
 #: The discrete choices of each setting (the MultiDiscrete action, one entry per field).
 PROCESSING_OPTIONS: dict[str, tuple] = {
@@ -67,7 +67,11 @@ class ProcessingConfig:
         white-noise floor per channel (robust to sensor noise; Sussman-shaped);
         ``axle_box``: double integration of the axle-box channels to profiles in space;
         ``gonzalez``: G_out/H_t with H_t from the nominal model at the calibration speed;
-        ``frf_inversion``: per-line least squares of eq. 3.21 with the nominal model.
+        ``frf_inversion``: per-line least squares of eq. 3.21 with the nominal model;
+        ``learned``: the torch model saved at ``learned_model`` (``railenv
+        train-estimator``), which needs the sites it was trained on.
+    learned_model : str or None
+        Folder of a saved learned estimator (band-RMS or PSD model).
     """
 
     spectral_method: str = "welch"
@@ -79,6 +83,7 @@ class ProcessingConfig:
     band_max_hz: float = 25.0
     decimation: int = 4
     track_estimator: str = "source_fit"
+    learned_model: str | None = None
 
     def __post_init__(self) -> None:
         for name, allowed in (("spectral_method", SPECTRAL_METHODS),
@@ -101,6 +106,10 @@ class ProcessingConfig:
         if not 1 <= self.band_max_hz <= 1000:
             raise RailenvValueError(
                 f"ProcessingConfig.band_max_hz={self.band_max_hz!r}: allowed 1..1000 Hz")
+        if self.track_estimator == "learned" and not self.learned_model:
+            raise RailenvValueError(
+                "ProcessingConfig.track_estimator='learned' needs learned_model (the folder "
+                "written by `railenv train-estimator`)")
         if not (isinstance(self.decimation, int | np.integer) and 1 <= self.decimation <= 16):
             raise RailenvValueError(
                 f"ProcessingConfig.decimation={self.decimation!r} must be an int in 1..16")
@@ -115,9 +124,9 @@ class ProcessingConfig:
         return cls(**values)
 
     @classmethod
-    def from_action(cls, action) -> ProcessingConfig:
+    def from_action(cls, action, learned_model: str | None = None) -> ProcessingConfig:
         """The settings picked by a MultiDiscrete action (one index per
-        :data:`PROCESSING_FIELDS` entry)."""
+        :data:`PROCESSING_FIELDS` entry); ``learned_model`` for the ``learned`` estimator."""
         action = np.asarray(action).ravel()
         if action.size != len(PROCESSING_FIELDS):
             raise RailenvValueError(
@@ -132,7 +141,7 @@ class ProcessingConfig:
                     f"0..{len(options) - 1} (options {options})")
             value = options[int(index)]
             values[name] = value.item() if isinstance(value, np.generic) else value
-        return cls(**values)
+        return cls(**values, learned_model=learned_model)
 
     def to_action(self) -> np.ndarray:
         """The MultiDiscrete action of these settings (each value must be one of the options)."""

@@ -13,13 +13,18 @@ from railenv.envs.processing import PROCESSING_FIELDS, PROCESSING_OPTIONS, Proce
 from railenv.errors import RailenvValueError
 
 
-def processing_mask(cost_classes: Sequence[str]) -> dict[str, np.ndarray]:
-    """Valid options per processing field for a layout with sites of ``cost_classes``:
-    axle-box integration needs an axle-box sensor; everything else is always valid."""
+def processing_mask(cost_classes: Sequence[str], sites: Sequence[str] = (),
+                    learned_sites: Sequence[str] | None = None) -> dict[str, np.ndarray]:
+    """Valid options per processing field for a layout (``sites`` of ``cost_classes``):
+    axle-box integration needs an axle-box sensor, the learned estimator a model
+    (``learned_sites``: the sites it was trained on) whose sites the layout has."""
     masks = {name: np.ones(len(options), dtype=bool)
              for name, options in PROCESSING_OPTIONS.items()}
+    options = PROCESSING_OPTIONS["track_estimator"]
     if "axle_box" not in cost_classes:
-        masks["track_estimator"][PROCESSING_OPTIONS["track_estimator"].index("axle_box")] = False
+        masks["track_estimator"][options.index("axle_box")] = False
+    if learned_sites is None or not set(learned_sites) <= set(sites):
+        masks["track_estimator"][options.index("learned")] = False
     return masks
 
 
@@ -29,9 +34,11 @@ def check_processing_choice(name: str, index: int, mask: np.ndarray) -> None:
         raise RailenvValueError(
             f"{name} index {index} is outside 0..{len(options) - 1} (options {options})")
     if not mask[index]:
+        why = {"axle_box": "it has no axle-box sensor",
+               "learned": "no learned_model was given, or the layout lacks its sites"}
         raise RailenvValueError(
-            f"{name}={options[index]!r} is masked out for this layout (it has no axle-box "
-            "sensor)" if name == "track_estimator" else f"{name}={options[index]!r} is masked")
+            f"{name}={options[index]!r} is masked out for this layout "
+            f"({why.get(options[index], 'not available')})")
 
 
 class ProcessingDesignEnv(RailenvBase):
@@ -74,7 +81,8 @@ class ProcessingDesignEnv(RailenvBase):
 
     ``vehicle``, ``scenario``, ``score``, ``sites``, ``scenario_pool``, ``render_mode`` as in
     ``SensorLayout-v0``; ``layout``: a preset name (default ``"poor"``), a Layout or a
-    sequence of site names.
+    sequence of site names; ``learned_model``: folder of a saved learned estimator (enables
+    the ``learned`` track estimator when the layout has its sites).
 
     ## Version History
 
@@ -83,14 +91,20 @@ class ProcessingDesignEnv(RailenvBase):
 
     def __init__(self, vehicle="17dof", scenario=None, score=None, layout="poor",
                  sites: Sequence | None = None, scenario_pool: int | None = None,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, learned_model: str | None = None) -> None:
         super().__init__(vehicle, scenario, score, sites, scenario_pool, render_mode)
         self.layout = as_layout(layout, self.vehicle)
         missing = [s for s in self.layout.sites if s not in self.site_names]
         if missing:
             raise RailenvValueError(f"layout sites {missing} are not among the env's sites")
         classes = [self.site_classes[self.site_names.index(s)] for s in self.layout.sites]
-        self._masks = processing_mask(classes)
+        self.learned_model = learned_model
+        learned_sites = None
+        if learned_model is not None:
+            from railenv.envs.identify import learned_estimator
+
+            learned_sites = learned_estimator(str(learned_model)).spec.sites
+        self._masks = processing_mask(classes, self.layout.sites, learned_sites)
         self.action_space = MaskedMultiDiscrete(
             [len(PROCESSING_OPTIONS[name]) for name in PROCESSING_FIELDS])
         self.action_space.attach(self)
@@ -125,7 +139,8 @@ class ProcessingDesignEnv(RailenvBase):
                 f"({', '.join(PROCESSING_FIELDS)})")
         for name, index in zip(PROCESSING_FIELDS, action, strict=True):
             check_processing_choice(name, int(index), self._masks[name])
-        processing = ProcessingConfig.from_action(action)
+        processing = ProcessingConfig.from_action(
+            action, None if self.learned_model is None else str(self.learned_model))
         self._done = True
         reward, info = self._evaluate(self.layout.sites, processing)
         info["action_mask"] = self.action_masks()
