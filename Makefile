@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint bench clean
+.PHONY: demo test test-fast lint bench bench-search clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,7 +26,11 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check railenv estimators experiments tests benchmarks
 
 bench: $(STAMP)
-	$(PY) benchmarks/bench_frf_output_psd.py
+	for b in frf_output_psd simulate_measure csd_matrix oma envs; do \
+		OMP_NUM_THREADS=1 $(PY) benchmarks/bench_$$b.py || exit 1; done
+
+bench-search: $(STAMP)
+	OMP_NUM_THREADS=1 $(PY) benchmarks/bench_layout_search.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -98,7 +98,9 @@ def run_demo(args) -> None:
           f"SNR 20 dB, 5 % dropout and spike faults per site. Identification: grey-box model "
           f"updating; track: fitted source spectrum. Score: `railenv/envs/scoring.py`.", "",
           f"Optimised layout: Optuna TPE over {search['n_evaluations']} layouts of "
-          f"{N_SENSORS} sensors: {', '.join(optimised.sites)}.", "",
+          f"{N_SENSORS} sensors: {', '.join(optimised.sites)}. It was searched on these same "
+          f"scenarios, so its scores are in-sample (`railenv compare` with another --seed "
+          f"gives out-of-sample ones).", "",
           "Mean ± half-width of the 95 % interval over the scenarios:", "",
           markdown_table(table), "",
           *[f"![{p.stem}]({p.name})" for p in figures], "",
