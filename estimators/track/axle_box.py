@@ -93,6 +93,14 @@ def _side(y_m: float) -> str:
     return "left" if y_m > 1e-9 else "right" if y_m < -1e-9 else "centre"
 
 
+def _mean_where_defined(values: np.ndarray) -> np.ndarray:
+    """Mean over channels (axis 0) of the defined values; NaN where no channel covers."""
+    defined = np.isfinite(values)
+    count = defined.sum(axis=0)
+    total = np.where(defined, values, 0.0).sum(axis=0)
+    return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
 def _butter_gain(f: np.ndarray, cutoff: float, order: int, kind: str) -> np.ndarray:
     ratio = np.divide(f, cutoff, out=np.zeros_like(f), where=cutoff > 0)
     if kind == "high":
@@ -171,7 +179,7 @@ def axle_box_profile(recording, channels=None, *, dx_m: float = 0.25,
     for c in channels:
         side = _side(info_by_name[c].y_m)
         rails.setdefault(side, []).append(per_channel[c])
-    rails = {side: np.nanmean(np.array(v), axis=0) if len(v) > 1 else v[0]
+    rails = {side: _mean_where_defined(np.array(v)) if len(v) > 1 else v[0]
              for side, v in rails.items()}
     return RailProfileEstimate(grid, rails, per_channel, dx_m, hp, lp,
                                {"common_start_m": start, "common_end_m": end,
