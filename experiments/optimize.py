@@ -11,6 +11,7 @@ import itertools
 import logging
 import math
 import threading
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,6 +103,52 @@ class LayoutObjective:
     def __call__(self, sites) -> float:
         return float(self.terms(sites)["score"])
 
+    def terms_many(self, layouts: list, workers: int = 1) -> list[dict]:
+        """:meth:`terms` of many layouts, the new ones computed in ``workers`` processes
+        (each simulates the scenarios once). Results and history keep the input order, so
+        they do not depend on ``workers``; past the budget, BudgetExhaustedError is raised
+        after the layouts that fit were recorded."""
+        keys = [frozenset(s) for s in layouts]
+        todo: list[frozenset] = []
+        for key in keys:
+            if key in self._cache or key in todo:
+                continue
+            if len(self._cache) + len(todo) >= self.budget:
+                break
+            todo.append(key)
+        fresh = [k for k in todo if self.memo is None or k not in self.memo]
+        computed: dict = {}
+        if fresh and workers > 1:
+            tasks = [self.canonical(k) for k in fresh]
+            with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
+                                     initargs=(self.config, self.seeds, self.processing,
+                                               self.score)) as pool:
+                chunk = max(1, len(tasks) // (4 * workers))
+                for key, means in zip(fresh, pool.map(_evaluate_sites, tasks, chunksize=chunk),
+                                      strict=True):
+                    computed[key] = means
+        if self.memo is not None:
+            self.memo.update(computed)
+        results = []
+        for key in keys:
+            if key in self._cache:
+                results.append(self._cache[key])
+                continue
+            if key not in todo:
+                raise BudgetExhaustedError
+            if key in computed:
+                means = computed[key]
+                with self._lock:
+                    self._cache[key] = means
+                    sites = self.canonical(key)
+                    self.history.append({"evaluation": len(self.history) + 1,
+                                         "sites": ",".join(sites), "n_sensors": len(sites),
+                                         **means})
+                results.append(means)
+            else:
+                results.append(self.terms(key))
+        return results
+
     def best(self, n_sensors: int | None = None) -> tuple[tuple[str, ...], float]:
         """The best layout evaluated (with exactly ``n_sensors`` sensors if given: greedy
         search also scores its smaller intermediate layouts)."""
@@ -113,6 +160,21 @@ class LayoutObjective:
                 + f" within the budget of {self.budget} (greedy needs about n_sites × sensors)")
         top = max(done, key=lambda r: (r["score"], -r["evaluation"]))
         return tuple(top["sites"].split(",")), float(top["score"])
+
+
+_WORKER: dict = {}
+
+
+def _init_worker(config, seeds, processing, score) -> None:
+    _WORKER.update(scenarios=[realise(config, s) for s in seeds], processing=processing,
+                   score=score)
+
+
+def _evaluate_sites(sites) -> dict:
+    layout = Layout(tuple(sites), "candidate")
+    rows = [evaluate_on(layout, _WORKER["processing"], s, _WORKER["score"]).score_terms
+            for s in _WORKER["scenarios"]]
+    return pd.DataFrame(rows).mean().to_dict()
 
 
 def target_shapes(vehicle, target_max_hz: float) -> np.ndarray:
@@ -145,42 +207,51 @@ def classical_layout(method: str, vehicle, n_sensors: int, *, target_max_hz: flo
     return tuple(catalogue.names[i] for i in sorted(chosen))
 
 
-def _random(objective: LayoutObjective, k: int, rng: np.random.Generator, bar) -> None:
+#: Layouts per batch handed to :meth:`LayoutObjective.terms_many` (progress granularity).
+BATCH = 64
+
+
+def _in_batches(objective: LayoutObjective, layouts: list, workers: int, bar) -> list:
+    results = []
+    for start in range(0, len(layouts), BATCH):
+        batch = layouts[start:start + BATCH]
+        results += objective.terms_many(batch, workers)
+        bar.update(len(batch))
+    return results
+
+
+def _random(objective: LayoutObjective, k: int, rng: np.random.Generator, bar,
+            workers: int = 1) -> None:
     names = objective.site_names
     n_total = math.comb(len(names), k)
+    picks: list[frozenset] = []
     seen: set[frozenset] = set()
-    while len(seen) < min(objective.budget, n_total):
+    while len(picks) < min(objective.budget, n_total):
         pick = frozenset(names[i] for i in rng.choice(len(names), k, replace=False))
-        if pick in seen:
-            continue
-        seen.add(pick)
-        objective(pick)
-        bar.update()
+        if pick not in seen:
+            seen.add(pick)
+            picks.append(pick)
+    _in_batches(objective, picks, workers, bar)
 
 
-def _greedy(objective: LayoutObjective, k: int, bar) -> None:
+def _greedy(objective: LayoutObjective, k: int, bar, workers: int = 1) -> None:
     chosen: list[str] = []
     while len(chosen) < k:
-        best, best_score = None, -np.inf
-        for site in objective.site_names:
-            if site in chosen:
-                continue
-            value = objective([*chosen, site])
-            bar.update()
-            if value > best_score:
-                best, best_score = site, value
-        chosen.append(best)
+        candidates = [s for s in objective.site_names if s not in chosen]
+        results = objective.terms_many([[*chosen, s] for s in candidates], workers)
+        bar.update(len(candidates))
+        scores = [r["score"] for r in results]
+        chosen.append(candidates[int(np.argmax(scores))])
 
 
-def _exhaustive(objective: LayoutObjective, k: int, bar) -> None:
+def _exhaustive(objective: LayoutObjective, k: int, bar, workers: int = 1) -> None:
     n_total = math.comb(len(objective.site_names), k)
     if n_total > objective.budget:
         raise RailenvValueError(
             f"impossible budget: exhaustive search of {k} of {len(objective.site_names)} sites "
             f"needs {n_total} evaluations, --budget is {objective.budget}")
-    for combo in itertools.combinations(objective.site_names, k):
-        objective(combo)
-        bar.update()
+    _in_batches(objective, list(itertools.combinations(objective.site_names, k)), workers,
+                bar)
 
 
 _STORAGES: dict = {}
@@ -301,11 +372,11 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
     result: dict = {"method": method}
     try:
         if method == "random":
-            _random(objective, n_sensors, np.random.default_rng(seed), bar)
+            _random(objective, n_sensors, np.random.default_rng(seed), bar, workers)
         elif method == "greedy":
-            _greedy(objective, n_sensors, bar)
+            _greedy(objective, n_sensors, bar, workers)
         elif method == "exhaustive":
-            _exhaustive(objective, n_sensors, bar)
+            _exhaustive(objective, n_sensors, bar, workers)
         elif method in CLASSICAL:
             objective(classical_layout(method, objective.config.vehicle, n_sensors,
                                        target_max_hz=objective.score.target_max_hz,
