@@ -118,6 +118,9 @@ def _classify(estimate, scenario: Scenario, family: str):
 
 
 def track_scores(identification: Identification, scenario: Scenario, config: ScoreConfig):
+    """(track terms, table): one row per (rail, band) with true and estimated band RMS [m]
+    and whether the band is within tolerance (see :mod:`railenv.envs.scoring` for the rule
+    per kind of estimate: profiles in space, PSDs, or band RMS values)."""
     estimate = identification.track
     tol = TOLERANCES[config.tolerance]["longitudinal_level"]
     if estimate is None:
