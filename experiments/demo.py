@@ -6,7 +6,6 @@ from __future__ import annotations
 import logging
 import time
 
-import numpy as np
 import pandas as pd
 import scipy.signal
 
@@ -16,19 +15,17 @@ from experiments.plots import plot_en13848_bands, plot_mac, plot_stabilisation, 
 from experiments.runs import markdown_table, run_folder, scenario_seeds, write_table
 from railenv.envs import ProcessingConfig, ScenarioConfig, ScoreConfig, evaluate_on, realise
 from railenv.envs.base import ENV_SCENARIO_DEFAULTS
+from railenv.envs.evaluate import TRACK_DX_M, true_rail_section
 from railenv.sensors import Layout
 from railenv.track import ISO8608
 
 logger = logging.getLogger(__name__)
 
 N_SENSORS = 8
-TRACK_DX_M = 0.25
 
 
 def _true_psd(scenario, rail: str = "left"):
-    pos = scenario.response.track_position_m
-    grid = np.arange(pos.min(), pos.max(), TRACK_DX_M)
-    values = np.interp(grid, scenario.profile.x_m, scenario.profile.rail(rail))
+    values = true_rail_section(scenario, rail)
     return scipy.signal.welch(values, fs=1 / TRACK_DX_M, nperseg=4096)
 
 

@@ -85,20 +85,21 @@ class LayoutObjective:
             if len(self._cache) >= self.budget:
                 raise BudgetExhaustedError
             self._cache[key] = None  # reserve the slot (threads)
-        layout = Layout(self.canonical(sites), "candidate")
         means = self.memo.get(key) if self.memo is not None else None
         if means is None:
-            rows = [evaluate_on(layout, self.processing, s, self.score).score_terms
-                    for s in self.scenarios]
-            means = pd.DataFrame(rows).mean().to_dict()
+            means = mean_terms(self.canonical(sites), self.processing, self.scenarios,
+                               self.score)
             if self.memo is not None:
                 self.memo[key] = means
+        self._record(key, means)
+        return means
+
+    def _record(self, key: frozenset, means: dict) -> None:
+        sites = self.canonical(key)
         with self._lock:
             self._cache[key] = means
             self.history.append({"evaluation": len(self.history) + 1,
-                                 "sites": ",".join(layout.sites), "n_sensors": len(layout),
-                                 **means})
-        return means
+                                 "sites": ",".join(sites), "n_sensors": len(sites), **means})
 
     def __call__(self, sites) -> float:
         return float(self.terms(sites)["score"])
@@ -137,14 +138,8 @@ class LayoutObjective:
             if key not in todo:
                 raise BudgetExhaustedError
             if key in computed:
-                means = computed[key]
-                with self._lock:
-                    self._cache[key] = means
-                    sites = self.canonical(key)
-                    self.history.append({"evaluation": len(self.history) + 1,
-                                         "sites": ",".join(sites), "n_sensors": len(sites),
-                                         **means})
-                results.append(means)
+                self._record(key, computed[key])
+                results.append(computed[key])
             else:
                 results.append(self.terms(key))
         return results
@@ -170,11 +165,15 @@ def _init_worker(config, seeds, processing, score) -> None:
                    score=score)
 
 
-def _evaluate_sites(sites) -> dict:
+def mean_terms(sites, processing, scenarios, score) -> dict:
+    """Every score component of the layout ``sites``, averaged over ``scenarios``."""
     layout = Layout(tuple(sites), "candidate")
-    rows = [evaluate_on(layout, _WORKER["processing"], s, _WORKER["score"]).score_terms
-            for s in _WORKER["scenarios"]]
+    rows = [evaluate_on(layout, processing, s, score).score_terms for s in scenarios]
     return pd.DataFrame(rows).mean().to_dict()
+
+
+def _evaluate_sites(sites) -> dict:
+    return mean_terms(sites, _WORKER["processing"], _WORKER["scenarios"], _WORKER["score"])
 
 
 def target_shapes(vehicle, target_max_hz: float) -> np.ndarray:

@@ -95,3 +95,22 @@ def as_finite_array(name: str, value: object, *, ndim: int | None = None,
     if not np.all(np.isfinite(array)):
         raise RailenvValueError(f"{name} contains NaN or inf values")
     return array
+
+
+def check_dataclass_keys(cls, values: dict) -> dict:
+    """Return ``values`` if every key is a field of the dataclass ``cls``; otherwise raise,
+    naming the unknown keys (with close matches) and listing the valid ones."""
+    from dataclasses import fields
+
+    if not isinstance(values, dict):
+        raise RailenvTypeError(f"{cls.__name__} values must be a dict, got {type(values).__name__}")
+    names = [f.name for f in fields(cls)]
+    unknown = [k for k in values if k not in names]
+    if unknown:
+        hints = []
+        for k in unknown:
+            close = difflib.get_close_matches(str(k), names, n=2, cutoff=0.5)
+            hints.append(f"{k!r}" + (f" (did you mean {', '.join(close)}?)" if close else ""))
+        raise RailenvValueError(f"unknown {cls.__name__} key(s) {'; '.join(hints)}; valid keys: "
+                                f"{', '.join(names)}")
+    return values

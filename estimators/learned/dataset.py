@@ -36,7 +36,6 @@ from estimators.errors import EstimatorValueError
 from estimators.learned.features import DEFAULT_N_GRID, spectral_features
 
 BANDS = ("D1", "D2", "D3")
-TRACK_DX_M = 0.25
 ARRAYS = ("features", "band_rms", "psd", "class_index", "modal_hz", "speed_mps")
 
 
@@ -112,13 +111,11 @@ class Dataset:
 
 def true_profile_psd(scenario, n_grid: np.ndarray, rails) -> np.ndarray:
     """log10 of the mean true rail PSD on ``n_grid`` (Welch on the section the run covered)."""
-    from railenv.envs.evaluate import true_rail
+    from railenv.envs.evaluate import TRACK_DX_M, true_rail_section
 
-    pos = scenario.response.track_position_m
-    grid = np.arange(pos.min(), pos.max(), TRACK_DX_M)
     psds = []
     for rail in rails:
-        values = true_rail(scenario, rail, grid)
+        values = true_rail_section(scenario, rail)
         n, g = scipy.signal.welch(values, fs=1 / TRACK_DX_M,
                                   nperseg=min(4096, values.size // 2))
         keep = n > 0

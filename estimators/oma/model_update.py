@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from estimators.errors import EstimatorValueError, check_choice
+from estimators.errors import EstimatorValueError, check_choice, check_observation
 from estimators.metrics import observable_basis, repeated_groups
 from estimators.oma.selection import ModalEstimate
 from estimators.spectra import SpectralMatrix
@@ -151,12 +151,8 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     if not fit_groups:
         raise EstimatorValueError("fit_groups is empty; give at least one group to fit")
     fitted = [split.groups.index(g) for g in fit_groups]
-    c = np.asarray(observation, dtype=float)
     n_ch = spectra.S.shape[1]
-    if c.shape != (n_ch, nominal.n_dof):
-        raise EstimatorValueError(
-            f"observation has shape {c.shape}; expected (n_channels, n_dof) = "
-            f"{(n_ch, nominal.n_dof)}")
+    c = check_observation(observation, n_ch, nominal)
     e = np.zeros((n_ch, nominal.n_contacts)) if rail_observation is None else \
         np.asarray(rail_observation, dtype=float)
     f_all = spectra.f_hz
@@ -166,8 +162,7 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
             f"band_hz={band_hz!r} holds {int(keep.sum())} spectral lines; need at least 10")
     f = f_all[keep]
     w = 2 * np.pi * f
-    power = 2 if quantity == "acceleration" else 0
-    gain = -(w**2) if power == 2 else np.ones_like(w)
+    gain = -(w**2) if quantity == "acceleration" else np.ones_like(w)
     g = spectra.psd()[keep]
     structure = input_structure(nominal, coherence, speed_mps, f)
     diag = np.abs(np.einsum("fii->fi", g))

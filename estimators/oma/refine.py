@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
-from estimators.errors import EstimatorValueError, check_choice
+from estimators.errors import EstimatorValueError, check_choice, check_observation
 from estimators.spectra import SpectralMatrix
 from railenv.track.input_psd import input_structure
 
@@ -90,12 +90,8 @@ def refine_modes(spectra: SpectralMatrix, nominal, speed_mps: float, observation
         Iteration budget of the least-squares solver.
     """
     check_choice("quantity", quantity, ("displacement", "acceleration"))
-    c = np.asarray(observation, dtype=float)
     n_ch = spectra.S.shape[1]
-    if c.shape != (n_ch, nominal.n_dof):
-        raise EstimatorValueError(
-            f"observation has shape {c.shape}; expected (n_channels, n_dof) = "
-            f"{(n_ch, nominal.n_dof)}")
+    c = check_observation(observation, n_ch, nominal)
     f_all = spectra.f_hz
     keep = (f_all >= band_hz[0]) & (f_all <= band_hz[1]) & (f_all > 0)
     if keep.sum() < 20:

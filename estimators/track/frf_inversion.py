@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimators.errors import EstimatorValueError
+from estimators.errors import EstimatorValueError, check_observation
 from estimators.spectra import SpectralMatrix
 from estimators.track.gonzalez import ProfilePSDEstimate
 from railenv.track.input_psd import input_structure_parts
@@ -55,12 +55,7 @@ def frf_inversion(spectra: SpectralMatrix, model, speed_mps: float, observation:
         raise EstimatorValueError("spectra need lines above 0 Hz")
     s = spectra.psd()[positive]
     fp = f[positive]
-    c = np.asarray(observation, dtype=float)
-    if c.shape != (s.shape[1], model.n_dof):
-        raise EstimatorValueError(
-            f"observation has shape {c.shape}; expected (n_channels, n_dof) = "
-            f"{(s.shape[1], model.n_dof)}"
-        )
+    c = check_observation(observation, s.shape[1], model)
     transfer = np.einsum("od,fdc->foc", c, model.frf(fp, quantity))  # (n_f, n_ch, n_c)
     if rail_observation is not None:
         power = {"displacement": 0, "velocity": 1, "acceleration": 2}[quantity]

@@ -100,26 +100,25 @@ def scenario_config(vehicle, scenario) -> ScenarioConfig:
         f"scenario must be None, a dict or a ScenarioConfig, got {type(scenario).__name__}")
 
 
-def score_config(score) -> ScoreConfig:
-    if score is None:
-        return ScoreConfig()
-    if isinstance(score, dict):
-        return ScoreConfig.from_dict(score)
-    if isinstance(score, ScoreConfig):
-        return score
+def as_config(value, cls, name: str, default):
+    """``value`` as a ``cls`` config: None gives ``default()``, a dict ``cls.from_dict``."""
+    if value is None:
+        return default()
+    if isinstance(value, dict):
+        return cls.from_dict(value)
+    if isinstance(value, cls):
+        return value
     raise RailenvTypeError(
-        f"score must be None, a dict or a ScoreConfig, got {type(score).__name__}")
+        f"{name} must be None, a dict or a {cls.__name__}, got {type(value).__name__}")
+
+
+def score_config(score) -> ScoreConfig:
+    return as_config(score, ScoreConfig, "score", ScoreConfig)
 
 
 def processing_config(processing, vehicle, fs_hz: float) -> ProcessingConfig:
-    if processing is None:
-        return ProcessingConfig.default_for(vehicle, fs_hz=fs_hz)
-    if isinstance(processing, dict):
-        return ProcessingConfig.from_dict(processing)
-    if isinstance(processing, ProcessingConfig):
-        return processing
-    raise RailenvTypeError(
-        f"processing must be None, a dict or a ProcessingConfig, got {type(processing)}")
+    return as_config(processing, ProcessingConfig, "processing",
+                     lambda: ProcessingConfig.default_for(vehicle, fs_hz=fs_hz))
 
 
 class RailenvBase(gym.Env):
@@ -186,6 +185,16 @@ class RailenvBase(gym.Env):
                 "processing": processing.as_dict(), "messages": dict(evaluation.messages),
                 "scenario_seed": self.scenario.seed}
         return float(evaluation.score), info
+
+    def _set_budget(self, budget: int, min_sensors: int) -> None:
+        """Validate and keep the sensor budget of the placement envs."""
+        n = len(self.site_names)
+        if not (isinstance(budget, int) and 1 <= budget <= n):
+            raise RailenvValueError(f"budget={budget!r} must be an int in 1..{n} (the sites)")
+        if not (isinstance(min_sensors, int) and 1 <= min_sensors <= budget):
+            raise RailenvValueError(
+                f"min_sensors={min_sensors!r} must be an int in 1..budget={budget}")
+        self.budget, self.min_sensors = budget, min_sensors
 
     def _scenario_info(self) -> dict:
         return {"scenario_seed": self.scenario.seed, **self.scenario.context()}

@@ -84,13 +84,20 @@ def true_rail(scenario: Scenario, rail: str, positions_m: np.ndarray) -> np.ndar
     return np.interp(positions_m, profile.x_m, profile.rail(rail), period=profile.length_m)
 
 
+def true_rail_section(scenario: Scenario, rail: str) -> np.ndarray:
+    """A true rail on a TRACK_DX_M grid over the section the run covered [m] (cached)."""
+    cache = scenario.__dict__.setdefault("_rail_sections", {})
+    if rail not in cache:
+        pos = scenario.response.track_position_m
+        cache[rail] = true_rail(scenario, rail, np.arange(pos.min(), pos.max(), TRACK_DX_M))
+    return cache[rail]
+
+
 def true_band_rms(scenario: Scenario, rail: str, band: str) -> float:
     """Band-filtered RMS of a true rail over the section the run covered (cached)."""
     cache = scenario.__dict__.setdefault("_band_rms", {})
     if (rail, band) not in cache:
-        pos = scenario.response.track_position_m
-        grid = np.arange(pos.min(), pos.max(), TRACK_DX_M)
-        values = true_rail(scenario, rail, grid)
+        values = true_rail_section(scenario, rail)
         cache[(rail, band)] = float(band_filter(values, TRACK_DX_M, band).std())
     return cache[(rail, band)]
 

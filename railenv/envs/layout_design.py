@@ -71,12 +71,7 @@ class LayoutDesignEnv(RailenvBase):
                  render_mode: str | None = None) -> None:
         super().__init__(vehicle, scenario, score, sites, scenario_pool, render_mode)
         n = len(self.site_names)
-        if not (isinstance(budget, int) and 1 <= budget <= n):
-            raise RailenvValueError(f"budget={budget!r} must be an int in 1..{n} (the sites)")
-        if not (isinstance(min_sensors, int) and 1 <= min_sensors <= budget):
-            raise RailenvValueError(
-                f"min_sensors={min_sensors!r} must be an int in 1..budget={budget}")
-        self.budget, self.min_sensors = budget, min_sensors
+        self._set_budget(budget, min_sensors)
         self.action_space = MaskedDiscrete(n + 1 + N_OPTIONS)
         self.action_space.attach(self)
         self.observation_space = spaces.Dict({

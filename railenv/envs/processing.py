@@ -7,11 +7,11 @@ in the order of :data:`PROCESSING_FIELDS`.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from railenv.errors import RailenvValueError
+from railenv.errors import RailenvValueError, check_dataclass_keys
 
 OMA_METHODS = ("model_update", "ssi_cov", "plscf_classic", "plscf_correlated",
                "plscf_lag_offset")
@@ -116,12 +116,7 @@ class ProcessingConfig:
 
     @classmethod
     def from_dict(cls, values: dict) -> ProcessingConfig:
-        names = [f.name for f in fields(cls)]
-        unknown = [k for k in values if k not in names]
-        if unknown:
-            raise RailenvValueError(
-                f"unknown ProcessingConfig key(s) {unknown}; valid keys: {', '.join(names)}")
-        return cls(**values)
+        return cls(**check_dataclass_keys(cls, values))
 
     @classmethod
     def from_action(cls, action, learned_model: str | None = None) -> ProcessingConfig:

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import difflib
 from collections import OrderedDict
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from railenv.errors import RailenvTypeError, RailenvValueError
+from railenv.errors import RailenvTypeError, RailenvValueError, check_dataclass_keys
 from railenv.faults import ClippingFault, DropoutFault, GainFault, OffsetFault, SpikeFault
 from railenv.sensors import COST_CLASSES, candidate_sites
 from railenv.simulation import Response, required_profile_length_m, simulate
@@ -197,26 +197,11 @@ class ScenarioConfig:
     @classmethod
     def from_dict(cls, values: dict) -> ScenarioConfig:
         """Build from a dict; unknown keys raise ValueError listing the valid ones."""
-        return cls(**_checked_keys(cls, values, "ScenarioConfig"))
+        return cls(**check_dataclass_keys(cls, values))
 
     @property
     def two_rails(self) -> bool:
         return any(c.rail != "centre" for c in self.vehicle.contacts)
-
-
-def _checked_keys(cls, values: dict, what: str) -> dict:
-    if not isinstance(values, dict):
-        raise RailenvTypeError(f"{what} values must be a dict, got {type(values).__name__}")
-    names = [f.name for f in fields(cls)]
-    unknown = [k for k in values if k not in names]
-    if unknown:
-        hints = []
-        for k in unknown:
-            close = difflib.get_close_matches(str(k), names, n=2, cutoff=0.5)
-            hints.append(f"{k!r}" + (f" (did you mean {', '.join(close)}?)" if close else ""))
-        raise RailenvValueError(f"unknown {what} key(s) {'; '.join(hints)}; valid keys: "
-                                f"{', '.join(names)}")
-    return values
 
 
 def _choice(name: str, value, allowed) -> None:

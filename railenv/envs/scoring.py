@@ -24,11 +24,11 @@ weighted means of their terms.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from railenv.errors import RailenvValueError
+from railenv.errors import RailenvValueError, check_dataclass_keys
 from railenv.sensors import COST_CLASSES
 from railenv.standards.en13848 import BANDS, TOLERANCES
 
@@ -113,12 +113,7 @@ class ScoreConfig:
 
     @classmethod
     def from_dict(cls, values: dict) -> ScoreConfig:
-        names = [f.name for f in fields(cls)]
-        unknown = [k for k in values if k not in names]
-        if unknown:
-            raise RailenvValueError(
-                f"unknown ScoreConfig key(s) {unknown}; valid keys: {', '.join(names)}")
-        return cls(**values)
+        return cls(**check_dataclass_keys(cls, values))
 
 
 def weighted_mean(terms: dict, weights: dict) -> float:
