@@ -252,3 +252,37 @@ def test_case_1_from_a_noisy_simulated_recording_by_structured_refinement():
     assert found >= 5, (estimate.frequencies_hz, estimate.damping_ratios)
     nominal_f = nominal.modes().frequencies_hz
     assert np.max(np.abs(nominal_f / truth.frequencies_hz - 1)) > 0.015  # a real correction
+
+
+def test_case_3_eight_channels_at_orders_up_to_40():
+    """The benchmark setting: 8 channels (body and bogie-1 bounce/pitch/roll, bogie-2 bounce
+    and roll), orders 2-40, eq. 3.21 on 600 lines to 12 Hz, one fit per symmetry group: every
+    one of the 8 distinct modes below 10 Hz (the bogie-pitch pair is coincident) within the
+    case-3 tolerances, f <= 0.6 %, zeta <= 1 %, and MAC >= 0.99 at the measured coordinates
+    (against the pair's span for the pitch)."""
+    from railenv.track import BogsjoCoherence
+    from railenv.vehicles import full_car_17dof
+
+    model, speed = full_car_17dof(), 30.0
+    coherence = BogsjoCoherence(1.493)
+    f = np.geomspace(0.05, 12.0, 600)
+    g = output_psd(model, f, input_psd(model, Sussman("C"), coherence, speed, f))
+    truth = model.modes()
+    found = set()
+    for rails, outputs in (("sum", [0, 1, 3, 4, 6]), ("difference", [2, 5, 8])):
+        spectra = SpectralMatrix(f, g[:, outputs][:, :, outputs[:3]], "theory", 200.0)
+        inputs = CorrelatedInputs.from_vehicle(model, speed, coherence=coherence, rails=rails)
+        est = select_modes(plscf(spectra, range(2, 41, 2), band_hz=(0.05, 12.0), inputs=inputs))
+        assert est.source_frequencies_hz.size >= 1
+        assert est.source_frequencies_hz[0] == pytest.approx(0.1 * speed, rel=0.02)
+        for j in range(est.n_modes):
+            i = int(np.argmin(np.abs(truth.frequencies_hz - est.frequencies_hz[j])))
+            group = np.nonzero(np.abs(truth.frequencies_hz / truth.frequencies_hz[i] - 1)
+                               < 1e-6)[0]
+            assert abs(est.frequencies_hz[j] / truth.frequencies_hz[i] - 1) <= 0.006
+            assert abs(est.damping_ratios[j] / truth.damping_ratios[i] - 1) <= 0.01
+            assert _subspace_mac(truth.mode_shapes[outputs][:, group], est.shapes[:, j]) >= 0.99
+            found.add(float(np.round(truth.frequencies_hz[i], 6)))
+    distinct_below_10 = set(np.round(np.unique(np.round(
+        truth.frequencies_hz[truth.frequencies_hz < 10], 6)), 6).tolist())
+    assert found == distinct_below_10, (sorted(found), sorted(distinct_below_10))
