@@ -28,8 +28,6 @@ bounce was lost at order 40, so the function-major order of the direct fit is ke
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
 
