@@ -286,3 +286,44 @@ def test_case_3_eight_channels_at_orders_up_to_40():
     distinct_below_10 = set(np.round(np.unique(np.round(
         truth.frequencies_hz[truth.frequencies_hz < 10], 6)), 6).tolist())
     assert found == distinct_below_10, (sorted(found), sorted(distinct_below_10))
+
+
+def _pole_vector(model, speed, pole):
+    """lim_{s→λ} (s − λ) h(s) with h(s) = H(s)(s T1 + T2) e^{−sτ}: the response direction a
+    single delayed rail input gives a pole λ (complex s, so the delay terms grow as e^{|σ|τ})."""
+    tau = model.contact_delays_s(speed)
+    step = 1e-7 * abs(pole)
+    s = pole + step
+    dynamic = model.M * s * s + model.C * s + model.K
+    per_contact = step * np.linalg.solve(dynamic, model.T1 * s + model.T2)
+    return per_contact, per_contact @ np.exp(-s * tau)
+
+
+def test_coincident_bogie_pitch_pair_has_a_rank_one_residue_under_one_delayed_input():
+    """Beyond the thesis: the two bogies' pitch poles coincide (6-DOF case 1). Per contact the
+    FRF's residue there has rank 2, but the single rail process reaches both bogies as
+    delayed copies, so the output spectra's residue is rank 1: one combination of the pair,
+    predicted below. A poly-reference (matrix-denominator) pLSCF with all 6 DOF as references
+    returns, at every order, only copies of that one combination; no layout or reference set
+    can separate the pair (the limit is the input's rank, not the observation)."""
+    model, speed = half_car_6dof(), 25.0
+    truth = model.modes()
+    pair = np.nonzero(np.abs(truth.frequencies_hz / truth.frequencies_hz[-1] - 1) < 1e-9)[0]
+    assert pair.size == 2
+    omega = 2 * np.pi * truth.frequencies_hz[pair[0]]
+    zeta = truth.damping_ratios[pair[0]]
+    pole = -zeta * omega + 1j * omega * np.sqrt(1 - zeta ** 2)
+    per_contact, excited = _pole_vector(model, speed, pole)
+    singular = np.linalg.svd(per_contact, compute_uv=False)
+    assert singular[1] / singular[0] > 0.99 and singular[2] / singular[0] < 1e-4  # rank 2
+    assert _subspace_mac(truth.mode_shapes[:, pair], excited) > 0.9999
+    full, _ = _theoretical(model, speed, "A")
+    spectra = SpectralMatrix(full.f_hz[::4], full.S[::4], "theory", full.fs_hz)
+    stab = plscf(spectra, range(16, 21, 2), band_hz=(0.05, 50.0), basis="z",
+                 inputs=CorrelatedInputs.from_vehicle(model, speed), denominator="matrix")
+    for pole_set in stab.pole_sets:
+        near = np.nonzero(np.abs(pole_set.frequencies_hz / truth.frequencies_hz[pair[0]] - 1)
+                          < 1e-5)[0]
+        assert near.size >= 1
+        for i in near:
+            assert np.abs(mac(excited[:, None], pole_set.shapes[:, [i]])).item() > 0.99

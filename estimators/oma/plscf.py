@@ -217,10 +217,11 @@ def plscf(spectra: SpectralMatrix, orders: Sequence[int], *, band_hz=None,
         ``common``: one scalar denominator for every entry (LSCF; an order-n model has n
         poles). ``matrix``: the poly-reference right matrix-fraction model S_o,: = N_o A⁻¹
         with an n_ref × n_ref matrix polynomial A (PolyMAX; degree n gives n·n_ref poles).
-        Experimental: on the 6-DOF case 1 it identifies every mode (z basis only), but with
-        delayed inputs it returns duplicate copies of most poles, so a double pole (the two
-        bogies' pitch) cannot be told from a duplicate and the coincident modes are not
-        separated.
+        Experimental: on the 6-DOF case 1 it identifies every mode (z basis only), and with
+        delayed inputs returns each pole twice, with the same shape. It cannot separate the
+        coincident bogie-pitch pair, and no model can from these spectra: one rail process
+        reaches both bogies as delayed copies, so the spectra's residue at the double pole
+        has rank 1 (one combination of the pair; tested against the predicted one).
 
     Returns
     -------
