@@ -62,7 +62,7 @@ class ReducedLSCF:
         residual = (flat - q @ projection).reshape(n_rows, n_e, n_basis)
         self._c = projection.reshape(-1, n_e, n_basis)  # (k_P, n_e, r)
         self._t = np.linalg.qr(np.transpose(residual, (1, 0, 2)), mode="r")  # (n_e, r, r)
-        self._rotated: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._split_cache: tuple[int, np.ndarray, np.ndarray] | None = None
 
     def _columns(self, p: int) -> np.ndarray:
         """Indices of the order-p columns among the order-P ones (function-major)."""
@@ -70,15 +70,16 @@ class ReducedLSCF:
                 + np.arange(p + 1)[None, :]).ravel()
 
     def _split(self, p: int) -> tuple[np.ndarray, np.ndarray]:
-        """(R̃_p, C̃ = Q̃_pᵀ C[:, :, :p+1]) for order p (cached)."""
-        if p not in self._rotated:
+        """(R̃_p, C̃ = Q̃_pᵀ C[:, :, :p+1]) for order p (the last order is kept: the
+        numerators of an order follow its denominator)."""
+        if self._split_cache is None or self._split_cache[0] != p:
             if not 1 <= p <= self.max_order:
                 raise ValueError(f"order {p} outside 1..{self.max_order}")
             q_p, r_p = np.linalg.qr(self._r[:, self._columns(p)], mode="complete")
             c = self._c[:, :, : p + 1]
             rotated = (q_p.T @ c.reshape(c.shape[0], -1)).reshape(c.shape)
-            self._rotated[p] = (r_p[: r_p.shape[1]], rotated)
-        return self._rotated[p]
+            self._split_cache = (p, r_p[: r_p.shape[1]], rotated)
+        return self._split_cache[1:]
 
     def denominator(self, p: int) -> np.ndarray:
         """Monic denominator α of order p (length p+1, α_p = 1)."""
