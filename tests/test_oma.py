@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from known_systems import chain_recording, sdof_response
 
-from estimators.metrics import automac, comac, mac, modal_errors, pair_modes
+from estimators.metrics import automac, comac, mac, modal_errors, pair_modes, subspace_mac
 from estimators.oma import (
     CorrelatedInputs,
     SelectionCriteria,
@@ -75,10 +75,8 @@ def _theoretical(model, speed, track_class, step=4, refs=(0, 2, 4)):
 
 def _subspace_mac(reference_shapes, estimate):
     """MAC of an estimate with the span of (possibly coincident) reference shapes."""
-    q, _ = np.linalg.qr(reference_shapes)
-    projected = q @ (q.conj().T @ estimate)
-    return float(np.abs(np.vdot(projected, estimate)) ** 2
-                 / (np.vdot(projected, projected).real * np.vdot(estimate, estimate).real))
+    group = [list(range(reference_shapes.shape[1]))]
+    return float(subspace_mac(reference_shapes, estimate[:, None], group)[0, 0])
 
 
 def _check_case(model, estimate, f_tol, z_tol, min_modes):
@@ -283,8 +281,7 @@ def test_case_3_eight_channels_at_orders_up_to_40():
             assert abs(est.damping_ratios[j] / truth.damping_ratios[i] - 1) <= 0.01
             assert _subspace_mac(truth.mode_shapes[outputs][:, group], est.shapes[:, j]) >= 0.99
             found.add(float(np.round(truth.frequencies_hz[i], 6)))
-    distinct_below_10 = set(np.round(np.unique(np.round(
-        truth.frequencies_hz[truth.frequencies_hz < 10], 6)), 6).tolist())
+    distinct_below_10 = set(np.round(truth.frequencies_hz[truth.frequencies_hz < 10], 6).tolist())
     assert found == distinct_below_10, (sorted(found), sorted(distinct_below_10))
 
 
