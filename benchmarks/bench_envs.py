@@ -14,15 +14,13 @@ import numpy as np
 
 import railenv
 from railenv.envs import ProcessingConfig, ScenarioConfig, evaluate_on, realise
-from railenv.envs.base import ENV_SCENARIO_DEFAULTS
 
 EIGHT_SENSORS = ("Z11", "Z12", "Z41", "Z42", "bogie1_centre", "bogie2_centre",
                  "body_axle1_left", "body_axle4_right")
 
 
 def bench_terminal_evaluation(repeats: int = 15) -> None:
-    config = ScenarioConfig(vehicle="17dof", duration_s=300.0, fs_hz=200.0,
-                            **ENV_SCENARIO_DEFAULTS)
+    config = ScenarioConfig.env_default("17dof", duration_s=300.0, fs_hz=200.0)
     t0 = time.perf_counter()
     scenario = realise(config, 0)
     print(f"scenario realisation (17-DOF, 300 s at 200 Hz): {time.perf_counter() - t0:.2f} s")

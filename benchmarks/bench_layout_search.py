@@ -23,18 +23,18 @@ def main() -> None:
     start = time.perf_counter()
     exhaustive = run_search("exhaustive", problem(memo, budget=20_000), N_SENSORS,
                             progress=False)
-    optimum = exhaustive["score"]
-    print(f"exhaustive: {exhaustive['n_evaluations']} layouts in "
+    optimum = exhaustive.score
+    print(f"exhaustive: {exhaustive.n_evaluations} layouts in "
           f"{time.perf_counter() - start:.0f} s, optimum {optimum:.4f} "
-          f"{', '.join(exhaustive['sites'])}")
+          f"{', '.join(exhaustive.sites)}")
     for method in ("random", "greedy", "efi", "efi-correlated", "automac", "d-optimal",
                    "optuna-tpe", "maskable-ppo"):
         start = time.perf_counter()
         result = run_search(method, problem(memo), N_SENSORS, seed=0, storage=None,
                             progress=False)
-        print(f"{method:>15}: {100 * result['score'] / optimum:6.1f} % of the optimum "
-              f"({result['n_evaluations']} evaluations, {time.perf_counter() - start:.0f} s) "
-              f"{', '.join(result['sites'])}")
+        print(f"{method:>15}: {100 * result.score / optimum:6.1f} % of the optimum "
+              f"({result.n_evaluations} evaluations, {time.perf_counter() - start:.0f} s) "
+              f"{', '.join(result.sites)}")
 
 
 if __name__ == "__main__":

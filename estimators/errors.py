@@ -1,28 +1,23 @@
-"""Exceptions of the estimators package (ValueError/TypeError subclasses) and small checks."""
+"""The estimators' exception (part of the one hierarchy of :mod:`railenv.errors`) and the
+observation-matrix check shared by the model-based estimators."""
 
 from __future__ import annotations
 
+import numpy as np
 
-class EstimatorValueError(ValueError):
-    """A parameter or input has a value the estimator cannot use."""
-
-
-def check_choice(name: str, value: object, allowed) -> object:
-    """Return ``value`` if it is one of ``allowed``, else raise listing the allowed values."""
-    allowed = tuple(allowed)
-    if value not in allowed:
-        raise EstimatorValueError(f"{name}={value!r} is not allowed; choose one of {allowed}")
-    return value
+from railenv.errors import RailenvValueError
 
 
-def check_observation(observation, n_channels: int, model):
-    """The observation matrix C (y = C q) as floats, shape (n_channels, model.n_dof), or raise
-    naming the shape found."""
-    import numpy as np
+class EstimatorValueError(RailenvValueError):
+    """A parameter or input has a value the estimator cannot use (a ValueError)."""
 
+
+def check_observation(observation, n_channels: int, vehicle) -> np.ndarray:
+    """The observation matrix C (y = C q) as floats, shape (n_channels, vehicle.n_dof), or
+    raise naming the shape found."""
     c = np.asarray(observation, dtype=float)
-    if c.shape != (n_channels, model.n_dof):
+    if c.shape != (n_channels, vehicle.n_dof):
         raise EstimatorValueError(
             f"observation has shape {c.shape}; expected (n_channels, n_dof) = "
-            f"{(n_channels, model.n_dof)}")
+            f"{(n_channels, vehicle.n_dof)}")
     return c

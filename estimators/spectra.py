@@ -15,20 +15,22 @@ S(ω) = Σ_n R(n) e^{−jωnΔt}. scipy orders the conjugate the other way:
   whole: beyond the largest axle delay the correlation is again a sum of decaying exponentials
   (DESIGN.md §4), so this half spectrum is rational in e^{jωΔt} with the vehicle's poles.
 
-An exponential window wₙ = e^{−β nΔt} (``exp_window`` = β in 1/s) adds β to every decay rate:
+An exponential window wₙ = e^{−β nΔt} (``exp_decay_per_s`` = β in 1/s) adds β to every decay rate:
 poles identified from such spectra satisfy λ_true = λ_est + β
 (:attr:`SpectralMatrix.exp_decay_per_s`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft
 import scipy.signal
 
-from estimators.errors import EstimatorValueError, check_choice
+from estimators.errors import EstimatorValueError
+from railenv.errors import check_choice
 
 METHODS = ("welch", "correlogram", "half")
 #: Default segment length (welch) and maximum lag (correlogram, half) in samples.
@@ -99,9 +101,7 @@ def band_average(spectra: SpectralMatrix, n_lines: int) -> SpectralMatrix:
         raise EstimatorValueError(f"n_lines={n_lines} exceeds the {spectra.f_hz.size} lines")
     f = spectra.f_hz[:n].reshape(-1, n_lines).mean(axis=1)
     s = spectra.S[:n].reshape(-1, n_lines, *spectra.S.shape[1:]).mean(axis=1)
-    return SpectralMatrix(f, s, spectra.method, spectra.fs_hz, spectra.nperseg,
-                          spectra.noverlap, spectra.window, spectra.max_lag, spectra.start_lag,
-                          spectra.exp_decay_per_s, spectra.n_averages * n_lines)
+    return dataclasses.replace(spectra, f_hz=f, S=s, n_averages=spectra.n_averages * n_lines)
 
 
 def coherence_from_matrix(s: np.ndarray, squared: bool = True) -> np.ndarray:
@@ -113,7 +113,7 @@ def coherence_from_matrix(s: np.ndarray, squared: bool = True) -> np.ndarray:
     return gamma2 if squared else np.sqrt(gamma2)
 
 
-def _as_recording_array(x: object) -> np.ndarray:
+def as_recording_array(x: object) -> np.ndarray:
     try:
         array = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
@@ -144,7 +144,7 @@ def _positive_int(name: str, value: object, upper: int | None = None) -> int:
 
 def csd_matrix(x: object, fs_hz: float, *, method: str = "welch", nperseg: int | None = None,
                noverlap: int | None = None, window: str = "hann", max_lag: int | None = None,
-               start_lag: int = 0, exp_window: float | None = None,
+               start_lag: int = 0, exp_decay_per_s: float | None = None,
                convention: str = "thesis") -> SpectralMatrix:
     """Cross-spectral matrix of all channels of ``x``.
 
@@ -165,7 +165,7 @@ def csd_matrix(x: object, fs_hz: float, *, method: str = "welch", nperseg: int |
         grid has spacing fs/(2L).
     start_lag : int
         First lag of a half spectrum (``method="half"`` only).
-    exp_window : float, optional
+    exp_decay_per_s : float, optional
         Decay β [1/s] of an exponential window e^{−β nΔt} on the correlations.
     convention : {"thesis", "scipy"}
         ``thesis`` (default, used by every railenv/estimators function): S[i, j] =
@@ -178,25 +178,23 @@ def csd_matrix(x: object, fs_hz: float, *, method: str = "welch", nperseg: int |
     """
     check_choice("convention", convention, ("thesis", "scipy"))
     result = _csd_matrix(x, fs_hz, method, nperseg, noverlap, window, max_lag, start_lag,
-                         exp_window)
+                         exp_decay_per_s)
     if convention == "scipy":
-        return SpectralMatrix(result.f_hz, np.conj(result.S), result.method, result.fs_hz,
-                              result.nperseg, result.noverlap, result.window, result.max_lag,
-                              result.start_lag, result.exp_decay_per_s, result.n_averages)
+        return dataclasses.replace(result, S=np.conj(result.S))
     return result
 
 
 def _csd_matrix(x, fs_hz, method, nperseg, noverlap, window, max_lag, start_lag,
-                exp_window) -> SpectralMatrix:
+                exp_decay_per_s) -> SpectralMatrix:
     check_choice("method", method, METHODS)
     if not (isinstance(fs_hz, int | float | np.floating) and np.isfinite(fs_hz) and fs_hz > 0):
         raise EstimatorValueError(f"fs_hz={fs_hz!r} must be a positive number")
-    x = _as_recording_array(x)
+    x = as_recording_array(x)
     n = x.shape[0]
     if method == "welch":
-        if max_lag is not None or start_lag or exp_window is not None:
+        if max_lag is not None or start_lag or exp_decay_per_s is not None:
             raise EstimatorValueError(
-                "max_lag, start_lag and exp_window apply to method='correlogram' or 'half', "
+                "max_lag, start_lag and exp_decay_per_s apply to method='correlogram' or 'half', "
                 f"not {method!r}"
             )
         nperseg = _positive_int("nperseg", DEFAULT_NPERSEG if nperseg is None else nperseg)
@@ -216,10 +214,11 @@ def _csd_matrix(x, fs_hz, method, nperseg, noverlap, window, max_lag, start_lag,
     if start_lag and method != "half":
         raise EstimatorValueError("start_lag applies to method='half' only")
     beta = 0.0
-    if exp_window is not None:
-        beta = float(exp_window)
+    if exp_decay_per_s is not None:
+        beta = float(exp_decay_per_s)
         if not np.isfinite(beta) or beta < 0:
-            raise EstimatorValueError(f"exp_window={exp_window!r} must be a decay rate >= 0 (1/s)")
+            raise EstimatorValueError(
+                f"exp_decay_per_s={exp_decay_per_s!r} must be a decay rate >= 0 (1/s)")
     return _correlogram(x, float(fs_hz), max_lag, int(start_lag), beta, method)
 
 

@@ -17,15 +17,14 @@ logger = logging.getLogger("railenv")
 
 def _scenario(args, **overrides):
     from railenv.envs import ScenarioConfig
-    from railenv.envs.base import ENV_SCENARIO_DEFAULTS
 
-    values = {"vehicle": args.vehicle, **ENV_SCENARIO_DEFAULTS}
+    values = {}
     if getattr(args, "duration", None) is not None:
         values["duration_s"] = args.duration
     if getattr(args, "snr", None) is not None:
         values["snr_db"] = args.snr
     values.update(overrides)
-    return ScenarioConfig(**values)
+    return ScenarioConfig.env_default(args.vehicle, **values)
 
 
 def _say(args, text: str) -> None:
@@ -104,21 +103,21 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
     trials = pd.DataFrame(history)
     files = write_table(trials, folder, "evaluations")
-    best = Layout(result["sites"], f"{args.method}-best")
+    best = Layout(result.sites, f"{args.method}-best")
     best.to_toml(folder / "best_layout.toml", config.vehicle)
     lines = [f"# railenv optimize: {args.method}", "",
              f"Vehicle {config.vehicle.name}, {args.sensors} sensors, {args.scenarios} "
              f"scenarios (seed {args.seed}), budget {args.budget} evaluations.", "",
-             f"* best score {result['score']:.4f}: {', '.join(result['sites'])}",
-             f"* distinct layouts evaluated in this run: {result['n_evaluations']}",
+             f"* best score {result.score:.4f}: {', '.join(result.sites)}",
+             f"* distinct layouts evaluated in this run: {result.n_evaluations}",
              f"* time {elapsed:.1f} s"]
-    if "pareto" in result:
-        files += write_table(result["pareto"], folder, "pareto_front")
+    if result.pareto is not None:
+        files += write_table(result.pareto, folder, "pareto_front")
         lines += ["", "## Pareto front (accuracy without cost vs sensor cost)", "",
-                  markdown_table(result["pareto"])]
+                  markdown_table(result.pareto)]
     (folder / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    _say(args, f"best score {result['score']:.4f} with {', '.join(result['sites'])} "
-               f"({result['n_evaluations']} evaluations, {elapsed:.1f} s)")
+    _say(args, f"best score {result.score:.4f} with {', '.join(result.sites)} "
+               f"({result.n_evaluations} evaluations, {elapsed:.1f} s)")
     _say(args, f"run folder: {folder.resolve()}")
     for path in files:
         logger.info("wrote %s", path)

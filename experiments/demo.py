@@ -14,8 +14,7 @@ from experiments.optimize import LayoutObjective, run_search
 from experiments.plots import plot_en13848_bands, plot_mac, plot_stabilisation, plot_track_psd
 from experiments.runs import markdown_table, run_folder, scenario_seeds, write_table
 from railenv.envs import ProcessingConfig, ScenarioConfig, ScoreConfig, evaluate_on, realise
-from railenv.envs.base import ENV_SCENARIO_DEFAULTS
-from railenv.envs.evaluate import TRACK_DX_M, true_rail_section
+from railenv.envs.scenario import TRACK_DX_M
 from railenv.sensors import Layout
 from railenv.track import ISO8608
 
@@ -25,7 +24,7 @@ N_SENSORS = 8
 
 
 def _true_psd(scenario, rail: str = "left"):
-    values = true_rail_section(scenario, rail)
+    values = scenario.true_rail_section(rail)
     return scipy.signal.welch(values, fs=1 / TRACK_DX_M, nperseg=4096)
 
 
@@ -68,7 +67,7 @@ def _figures(folder, scenario, layouts: dict, processing: ProcessingConfig) -> l
 def run_demo(args) -> None:
     start = time.perf_counter()
     folder = run_folder(args.out, "demo")
-    config = ScenarioConfig(vehicle="17dof", **{**ENV_SCENARIO_DEFAULTS, "snr_db": 20.0})
+    config = ScenarioConfig.env_default("17dof", snr_db=20.0)
     seeds = scenario_seeds(args.seed, args.scenarios)
     processing = ProcessingConfig.default_for(config.vehicle)
     score = ScoreConfig()
@@ -77,7 +76,7 @@ def run_demo(args) -> None:
     objective = LayoutObjective(config, seeds, processing, score, args.budget)
     search = run_search("optuna-tpe", objective, N_SENSORS, seed=args.seed, storage=None,
                         progress=not args.quiet)
-    optimised = Layout(search["sites"], "optimised")
+    optimised = Layout(search.sites, "optimised")
     layouts = {"poor": poor, "augmented": augmented, "optimised": optimised}
     per_seed = compare_layouts(list(layouts.values()), config, seeds, processing=processing,
                                score=score, progress=not args.quiet)
@@ -94,7 +93,7 @@ def run_demo(args) -> None:
           f"scattered 15 % per parameter group, Sussman A-C at 20-30 m/s, 300 s at 200 Hz, "
           f"SNR 20 dB, 5 % dropout and spike faults per site. Identification: grey-box model "
           f"updating; track: fitted source spectrum. Score: `railenv/envs/scoring.py`.", "",
-          f"Optimised layout: Optuna TPE over {search['n_evaluations']} layouts of "
+          f"Optimised layout: Optuna TPE over {search.n_evaluations} layouts of "
           f"{N_SENSORS} sensors: {', '.join(optimised.sites)}. It was searched on these same "
           f"scenarios, so its scores are in-sample (`railenv compare` with another --seed "
           f"gives out-of-sample ones).", "",
@@ -105,7 +104,7 @@ def run_demo(args) -> None:
     (folder / "summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")
     if not args.quiet:
         print(table.to_string(index=False))
-        print(f"optimised layout ({search['n_evaluations']} evaluations): "
+        print(f"optimised layout ({search.n_evaluations} evaluations): "
               f"{', '.join(optimised.sites)}")
         print(f"run folder: {folder.resolve()} ({elapsed:.0f} s)")
     for path in [*files, *figures]:

@@ -33,10 +33,10 @@ def _range(text: str) -> list[float]:
 
 
 def train_command(args) -> None:
-    from estimators.learned.dataset import DatasetSpec, generate_cached
+    from estimators.learned.dataset import DatasetSpec
     from estimators.learned.models import TrainConfig, train
-    from railenv.envs.base import ENV_SCENARIO_DEFAULTS
-    from railenv.envs.scenario import resolve_vehicle
+    from railenv.envs.datasets import generate_cached
+    from railenv.envs.scenario import ENV_SCENARIO_DEFAULTS, resolve_vehicle
     from railenv.sensors import Layout
 
     folder = run_folder(args.out, "train-estimator")
@@ -89,19 +89,19 @@ def train_command(args) -> None:
 def _band_errors(estimator, scenario, recording, train_speed: float) -> list[dict]:
     """Relative band-RMS errors of the learned model and every physics-based estimator."""
     from railenv.envs import ProcessingConfig, ScoreConfig
-    from railenv.envs.evaluate import track_scores, true_band_rms
     from railenv.envs.identify import identify
+    from railenv.envs.scoring import track_scores
 
     rows = []
     for (rail, band), value in estimator.band_rms(recording).items():
         rows.append({"estimator": "learned", "rail": rail, "band": band,
-                     "rms_true_m": true_band_rms(scenario, rail, band), "rms_est_m": value})
+                     "rms_true_m": scenario.true_band_rms(rail, band), "rms_est_m": value})
     for kind in PHYSICS:
         processing = ProcessingConfig.default_for(scenario.nominal, track_estimator=kind,
                                                   fs_hz=recording.fs_hz)
         result = identify(recording, processing, scenario.nominal, scenario.coherence,
                           calibration_speed_mps=train_speed)
-        _, table = track_scores(result, scenario, ScoreConfig())
+        _, table = track_scores(result.track, scenario, ScoreConfig())
         for _, row in table.iterrows():
             rows.append({"estimator": kind, "rail": row["rail"], "band": row["band"],
                          "rms_true_m": row["rms_true_m"], "rms_est_m": row["rms_est_m"]})

@@ -354,11 +354,38 @@ def _maskable_ppo(objective: LayoutObjective, k: int, seed: int, bar) -> None:
     objective(env.unwrapped._placed_sites())
 
 
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """What :func:`run_search` found.
+
+    Attributes
+    ----------
+    method : str
+    sites : tuple of str
+        The best layout (of ``n_sensors`` sites, any size for NSGA-II).
+    score : float
+        Its mean score over the objective's scenarios.
+    n_evaluations : int
+        Distinct layouts evaluated.
+    study : optuna.Study or None
+        The study of the Optuna methods.
+    pareto : DataFrame or None
+        NSGA-II's Pareto front (accuracy against sensor cost).
+    """
+
+    method: str
+    sites: tuple
+    score: float
+    n_evaluations: int
+    study: object = None
+    pareto: pd.DataFrame | None = None
+
+
 def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed: int = 0,
                storage: str | None = None, study_name: str = "railenv", workers: int = 1,
-               progress: bool = True, correlation_length_m: float = 2.0) -> dict:
+               progress: bool = True, correlation_length_m: float = 2.0) -> SearchResult:
     """Run ``method`` within ``objective.budget`` evaluations; returns the best layout, its
-    score and, for NSGA-II, the Pareto front (DataFrame)."""
+    score and, for the Optuna methods, the study (and NSGA-II's Pareto front)."""
     if method not in METHODS:
         raise RailenvValueError(f"--method {method!r}; choose one of {', '.join(METHODS)}")
     n_sites = len(objective.site_names)
@@ -368,7 +395,7 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
     if objective.budget < 1:
         raise RailenvValueError(f"--budget {objective.budget}: impossible budget, need >= 1")
     bar = tqdm(total=objective.budget, desc=method, disable=not progress, unit="eval")
-    result: dict = {"method": method}
+    study = pareto = None
     try:
         if method == "random":
             _random(objective, n_sensors, np.random.default_rng(seed), bar, workers)
@@ -386,9 +413,8 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
         else:
             study = _optuna(objective, method, n_sensors, seed, storage, study_name, workers,
                             bar)
-            result["study"] = study
             if method == "optuna-nsga2":
-                result["pareto"] = pd.DataFrame([
+                pareto = pd.DataFrame([
                     {"trial": t.number, "sites": t.user_attrs.get("sites", ""),
                      "accuracy": t.values[0], "sensor_cost": t.values[1]}
                     for t in study.best_trials]).sort_values("sensor_cost")
@@ -398,8 +424,7 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
     finally:
         bar.close()
     sites, score = objective.best(None if method == "optuna-nsga2" else n_sensors)
-    result.update({"sites": sites, "score": score, "n_evaluations": objective.n_evaluations})
-    return result
+    return SearchResult(method, sites, score, objective.n_evaluations, study, pareto)
 
 
 def _merge_study_history(objective: LayoutObjective, study) -> None:
@@ -426,9 +451,6 @@ REFERENCE_SENSORS = 5
 
 
 def reference_problem(memo: dict | None = None, budget: int = 1000) -> LayoutObjective:
-    from railenv.envs.base import ENV_SCENARIO_DEFAULTS
-
-    config = ScenarioConfig(vehicle="6dof", duration_s=10.0, fs_hz=50.0,
-                            **ENV_SCENARIO_DEFAULTS)
+    config = ScenarioConfig.env_default("6dof", duration_s=10.0, fs_hz=50.0)
     processing = ProcessingConfig.default_for(config.vehicle, fs_hz=50.0)
     return LayoutObjective(config, [0], processing, ScoreConfig(), budget, memo=memo)

@@ -1,7 +1,11 @@
 """railenv: vehicle dynamics, track irregularity and sensor-layout environments for
 vibration-based railway diagnostics.
 
-Core modules use numpy and scipy only. See ``DESIGN.md`` in the shared notes for the map.
+The physics core (vehicles, track, simulation, sensors, measurement, standards) uses numpy,
+scipy and pandas, and never imports gymnasium: ``import railenv.envs`` loads the Gymnasium
+layer and registers the environment ids (:data:`ENV_IDS`), as does the module-prefix form
+``gymnasium.make("railenv.envs:railenv/SensorLayout-v0")``. See ``DESIGN.md`` in the shared
+notes for the map.
 """
 
 from railenv import faults, sensors, track, vehicles
@@ -26,6 +30,7 @@ __all__ = [
     "modal_analysis",
     "modal_receptance",
     "output_psd",
+    "register_envs",
     "required_profile_length_m",
     "sensors",
     "simulate",
@@ -33,5 +38,3 @@ __all__ = [
     "vehicles",
 ]
 __version__ = "0.1.0"
-
-register_envs()

@@ -1,7 +1,8 @@
-"""Register the railenv Gymnasium environments (``import railenv`` does this).
+"""Register the railenv Gymnasium environments (``import railenv.envs`` does this).
 
 Entry points are strings, so registering imports only gymnasium; the env modules (and the
-estimators they use) load when an env is made.
+estimators they use) load when an env is made. The physics core never calls this: ``import
+railenv`` does not load gymnasium.
 """
 
 from __future__ import annotations

@@ -1,8 +1,15 @@
-"""Exceptions and input checks shared by the railenv packages.
+"""Exceptions and input checks shared by the railenv packages (``railenv``, ``estimators``,
+``experiments``).
 
-Every check raises :class:`RailenvValueError` (a :class:`ValueError`) whose message names the
-parameter, shows the offending value and says what is allowed, so callers can catch either the
-specific or the builtin class.
+One hierarchy: every error the packages raise on purpose is a :class:`RailenvError`, and also a
+builtin :class:`ValueError` or :class:`TypeError`, so callers can catch ours or the builtin one::
+
+    RailenvError
+    ├── RailenvValueError (ValueError)   a value outside what a model or estimator allows
+    │   └── EstimatorValueError          an estimator cannot use its input (estimators.errors)
+    └── RailenvTypeError (TypeError)     a parameter of the wrong type
+
+Every check names the parameter, shows the offending value and says what is allowed.
 """
 
 from __future__ import annotations
@@ -14,11 +21,15 @@ from collections.abc import Iterable
 import numpy as np
 
 
-class RailenvValueError(ValueError):
+class RailenvError(Exception):
+    """Base of every error railenv, estimators and experiments raise on purpose."""
+
+
+class RailenvValueError(RailenvError, ValueError):
     """A parameter has a value outside what the model or estimator allows."""
 
 
-class RailenvTypeError(TypeError):
+class RailenvTypeError(RailenvError, TypeError):
     """A parameter has the wrong type."""
 
 

@@ -11,7 +11,7 @@ from railenv.frf import as_frequency_vector
 HERMITIAN_RTOL = 1e-10
 
 
-def output_psd(model, f_hz: object, G_in: object, *,
+def output_psd(vehicle, f_hz: object, G_in: object, *,
                quantity: str = "displacement") -> np.ndarray:
     """PSD matrix of all DOF responses to rail inputs with PSD matrix G_in (eq. 3.21).
 
@@ -19,7 +19,7 @@ def output_psd(model, f_hz: object, G_in: object, *,
 
     Parameters
     ----------
-    model : VehicleModel
+    vehicle : VehicleModel
     f_hz : array_like, shape (n_f,)
         Frequencies [Hz], >= 0.
     G_in : array_like, complex, shape (n_f, n_contacts, n_contacts)
@@ -38,11 +38,11 @@ def output_psd(model, f_hz: object, G_in: object, *,
         g_in = np.asarray(G_in, dtype=complex)
     except (TypeError, ValueError):
         raise RailenvTypeError("G_in must be an array of complex numbers") from None
-    expected = (f.size, model.n_contacts, model.n_contacts)
+    expected = (f.size, vehicle.n_contacts, vehicle.n_contacts)
     if g_in.shape != expected:
         raise RailenvValueError(
             f"G_in has shape {g_in.shape}; expected (n_f, n_contacts, n_contacts) = {expected} "
-            f"for {model.name!r} on {f.size} frequencies"
+            f"for {vehicle.name!r} on {f.size} frequencies"
         )
     if not np.all(np.isfinite(g_in)):
         raise RailenvValueError("G_in contains NaN or inf values")
@@ -53,5 +53,5 @@ def output_psd(model, f_hz: object, G_in: object, *,
             f"G_in is not Hermitian at every frequency (max |G − Gᴴ| = {asymmetry:.3g}, "
             f"max |G| = {scale:.3g}); a cross-spectral matrix must satisfy G_ij = conj(G_ji)"
         )
-    transfer = model.frf(f, quantity)  # (n_f, n_dof, n_c)
+    transfer = vehicle.frf(f, quantity)  # (n_f, n_dof, n_c)
     return transfer @ g_in @ np.conj(np.swapaxes(transfer, 1, 2))

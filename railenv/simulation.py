@@ -112,14 +112,15 @@ class _Kinematics:
     s_knots: np.ndarray
 
     @classmethod
-    def build(cls, speed: object, n_samples: int, fs_hz: float) -> _Kinematics:
+    def build(cls, speed_mps: object, n_samples: int, fs_hz: float) -> _Kinematics:
         t = np.arange(n_samples) / fs_hz
-        if callable(speed):
-            v = as_finite_array("speed(t)", np.broadcast_to(speed(t), t.shape).astype(float))
-        elif np.ndim(speed) == 0:
-            v = np.full(n_samples, check_positive("speed", speed))
+        if callable(speed_mps):
+            v = as_finite_array("speed_mps(t)",
+                                np.broadcast_to(speed_mps(t), t.shape).astype(float))
+        elif np.ndim(speed_mps) == 0:
+            v = np.full(n_samples, check_positive("speed_mps", speed_mps))
         else:
-            v = as_finite_array("speed", speed, ndim=1)
+            v = as_finite_array("speed_mps", speed_mps, ndim=1)
             if v.size != n_samples:
                 raise RailenvValueError(
                     f"speed history has {v.size} samples; it must give one per output sample "
@@ -168,7 +169,7 @@ def required_profile_length_m(vehicle: VehicleModel, speed_mps: float, duration_
     return v * total_s * (1 + FAST_LENGTH_SLACK) + float(vehicle.contact_lags_m.max()) + 1.0
 
 
-def simulate(vehicle: VehicleModel, profile: Profile, speed: float | np.ndarray | Callable,
+def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndarray | Callable,
              duration_s: float, fs_hz: float, *, method: str = "auto",
              rng: np.random.Generator | None = None, wrap_profile: bool = False) -> Response:
     """Run ``vehicle`` over ``profile`` and return responses at ``fs_hz``.
@@ -179,8 +180,9 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed: float | np.ndarray 
     profile : Profile
         Must be long enough for pre-roll + duration + post-roll
         (:func:`required_profile_length_m`).
-    speed : float, array_like of shape (n_samples,), or callable
-        Constant speed [m/s], a speed history on the output grid, or a function of t [s].
+    speed_mps : float, array_like of shape (n_samples,), or callable
+        Constant speed [m/s], a speed history on the output grid, or a function of t [s]
+        returning m/s.
     duration_s : float
         Record length [s]; n_samples = round(duration_s · fs_hz).
     fs_hz : float
@@ -205,7 +207,7 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed: float | np.ndarray 
     n_out = round(duration * fs)
     if n_out < 16:
         raise RailenvValueError(f"duration_s × fs_hz = {n_out} samples; need at least 16")
-    kin = _Kinematics.build(speed, n_out, fs)
+    kin = _Kinematics.build(speed_mps, n_out, fs)
     if method == "auto":
         method = "fft" if kin.constant else "state_space"
     if method == "fft" and not kin.constant:

@@ -142,12 +142,12 @@ def test_welch_pair_equals_scipy():
     """The one-pass spectra of compare() equal scipy.signal.welch/csd (Hann, 50 %)."""
     import scipy.signal
 
-    from railenv.standards.en13848 import _welch_pair
+    from railenv.standards.en13848 import welch_pair
 
     rng = np.random.default_rng(0)
     x = rng.standard_normal(10_000)
     y = np.convolve(x, [0.5, 0.3, 0.2], "same") + 0.1 * rng.standard_normal(10_000)
-    f, gxx, gyy, gxy = _welch_pair(x, y, 4.0, 512)
+    f, gxx, gyy, gxy = welch_pair(x, y, 4.0, 512)
     f_ref, gxy_ref = scipy.signal.csd(x, y, fs=4.0, nperseg=512)
     np.testing.assert_allclose(f, f_ref)
     np.testing.assert_allclose(gxy, gxy_ref, rtol=1e-10, atol=1e-14)

@@ -18,7 +18,6 @@ from railenv.envs import (
     evaluate_batch,
     realise,
 )
-from railenv.envs.base import ENV_SCENARIO_DEFAULTS
 from railenv.envs.scoring import modal_terms
 from railenv.sensors import Layout
 
@@ -200,7 +199,7 @@ def test_more_sensors_of_the_right_kind_score_at_least_as_well_as_the_poor_layou
     faults), 20 seeds: the poor layout plus the middle axle boxes and the bogie centres scores
     at least as well as the poor layout. The sensor cost is left out: it grows with every
     sensor by construction, and the check is about what the estimates reward."""
-    config = ScenarioConfig(vehicle="17dof", **ENV_SCENARIO_DEFAULTS)
+    config = ScenarioConfig.env_default("17dof")
     poor = Layout.preset("poor", config.vehicle)
     more = Layout((*poor.sites, "Z21", "Z22", "Z31", "Z32", "bogie1_centre", "bogie2_centre"),
                   "poor+")

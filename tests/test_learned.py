@@ -4,9 +4,10 @@ a saved model predicts identically after loading, and the CLI runs end to end.""
 import numpy as np
 import pytest
 
-from estimators.learned.dataset import DatasetSpec, generate, load, regenerate, save
+from estimators.learned.dataset import DatasetSpec, load, save
 from estimators.learned.models import TrainConfig, train
 from estimators.learned.models import load as load_model
+from railenv.envs.datasets import generate, regenerate, spec_scenario
 
 TINY = {"vehicle": "6dof", "duration_s": 10.0, "fs_hz": 50.0, "speed_mps": [15.0, 25.0],
         "parameter_scatter": 0.1}
@@ -62,11 +63,11 @@ def test_learned_estimator_reads_recordings_like_the_physics_estimators(tiny_dat
     """The band-RMS model on a recording of its layout; a PSD model gives a
     ProfilePSDEstimate, the interface of Gonzalez and FRF inversion."""
     import railenv
-    from estimators.track.gonzalez import ProfilePSDEstimate
+    from estimators.track.estimates import ProfilePSDEstimate
     from railenv.envs.scenario import measurement_rng, realise
 
     dataset, _ = tiny_dataset
-    scenario = realise(dataset.spec.config(), 3)
+    scenario = realise(spec_scenario(dataset.spec), 3)
     recording = railenv.measure(scenario.response, railenv.Layout(SITES),
                                 snr_db=scenario.snr_db, rng=measurement_rng(3))
     rms = train(dataset, TrainConfig(max_epochs=50)).band_rms(recording)
@@ -121,7 +122,11 @@ def test_the_envs_and_compare_use_a_learned_model(tiny_dataset, tmp_path):
     action[PROCESSING_FIELDS.index("track_estimator")] = learned
     _, reward, _, _, info = env.step(action)
     assert info["processing"]["track_estimator"] == "learned" and np.isfinite(reward)
-    assert env.last_evaluation.track_table["note"].str.contains("learned").all()
+    from estimators.track import BandRMSEstimate
+
+    assert isinstance(env.last_evaluation.identification.track, BandRMSEstimate)
+    table = env.last_evaluation.track_table
+    assert list(table["band"]) == ["D1", "D2", "D3"] and np.all(table["rms_est_m"] > 0)
     plain = gym.make("railenv/ProcessingDesign-v0", vehicle="6dof", scenario=scenario,
                      layout=list(SITES)).unwrapped
     assert not plain.reset(seed=0)[1]["action_mask"][offset + learned]

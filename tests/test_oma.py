@@ -27,7 +27,7 @@ def test_single_dof_pole_sign_and_exponential_window_correction():
     fn, zeta, fs = 4.0, 0.03, 50.0
     y = sdof_response(fn, zeta, fs, 3000.0, seed=1)
     beta = 0.8
-    half = csd_matrix(y, fs, method="half", max_lag=1024, exp_window=beta)
+    half = csd_matrix(y, fs, method="half", max_lag=1024, exp_decay_per_s=beta)
     est = select_modes(plscf(half, range(2, 13, 2), band_hz=(0.5, 20.0)))
     assert est.n_modes == 1, est.message
     assert est.frequencies_hz[0] == pytest.approx(fn, rel=2e-3)
@@ -50,7 +50,7 @@ def test_white_noise_chain_all_modes_every_seed(method):
         if method == "ssi-cov":
             stab = ssi_cov(y, 200.0, n_block_rows=20, orders=range(12, 81, 4))
         else:
-            half = csd_matrix(y, 200.0, method="half", max_lag=2048, exp_window=1.0)
+            half = csd_matrix(y, 200.0, method="half", max_lag=2048, exp_decay_per_s=1.0)
             stab = plscf(half, range(12, 61, 4), band_hz=(0.5, 50.0))
         est = select_modes(stab)
         pairs = pair_modes(truth.frequencies_hz, truth.mode_shapes, est.frequencies_hz,

@@ -59,7 +59,7 @@ def test_half_spectrum_of_single_dof_peak_and_bandwidth():
     y = sdof_response(fn, zeta, fs, 20000.0, seed=3)
     max_lag = 2048
     beta = 0.3  # 1/s: about half the oscillator's own decay rate (0.63 1/s)
-    half = csd_matrix(y, fs, method="half", max_lag=max_lag, exp_window=beta)
+    half = csd_matrix(y, fs, method="half", max_lag=max_lag, exp_decay_per_s=beta)
     assert half.exp_decay_per_s == pytest.approx(beta)
     psd = half.psd()[:, 0, 0].real
     f = half.f_hz
@@ -95,7 +95,7 @@ def test_start_lag_half_spectrum_moves_the_phase_origin():
     ({"nperseg": 0}, "nperseg=0 must be a positive integer"),
     ({"noverlap": 600, "nperseg": 512}, "noverlap=600"),
     ({"method": "half", "max_lag": 64, "start_lag": 64}, "start_lag=64"),
-    ({"method": "correlogram", "exp_window": -1.0}, "exp_window=-1.0"),
+    ({"method": "correlogram", "exp_decay_per_s": -1.0}, "exp_decay_per_s=-1.0"),
     ({"max_lag": 10}, "apply to method='correlogram' or 'half'"),
     ({"window": "nonsense"}, "window='nonsense'"),
 ])

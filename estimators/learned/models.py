@@ -3,9 +3,10 @@ track-class classifier (MLPs on the spectral features), their training loop and 
 
 Training: inputs and regression targets standardised with the training split's statistics;
 Adam; mean-squared error (regression) or cross-entropy (class); a validation split; early
-stopping on the validation loss with the best weights restored; ``torch.manual_seed`` and
-deterministic algorithms, so the same data and config give the same weights bit for bit on one
-machine. Checkpoints are ``model.pt`` (the state dict) and ``config.json`` (the training
+stopping on the validation loss with the best weights restored; ``torch.manual_seed``,
+deterministic algorithms and one intra-op thread during training (the chunking of a
+multi-threaded reduction can follow the machine's load, and these small MLPs gain nothing from
+threads), so the same data and config give the same weights bit for bit on one machine. Checkpoints are ``model.pt`` (the state dict) and ``config.json`` (the training
 config, the dataset spec, the normalisation statistics): :func:`load` rebuilds the estimator.
 """
 
@@ -131,7 +132,7 @@ class LearnedEstimator:
     def profile_psd(self, recording):
         """The profile PSD as a :class:`~estimators.track.gonzalez.ProfilePSDEstimate`
         (PSD models), the interface of the physics-based PSD estimators."""
-        from estimators.track.gonzalez import ProfilePSDEstimate
+        from estimators.track.estimates import ProfilePSDEstimate
 
         if self.config.target != "psd":
             raise EstimatorValueError(f"this model predicts {self.config.target!r}")
@@ -187,6 +188,16 @@ def train(dataset: Dataset, config: TrainConfig | None = None, *,
     n = len(dataset)
     if n < 5:
         raise EstimatorValueError(f"the dataset has {n} samples; need at least 5 to train")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return _train(dataset, config, progress)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _train(dataset: Dataset, config: TrainConfig, progress) -> LearnedEstimator:
+    n = len(dataset)
     torch.manual_seed(config.seed)
     torch.use_deterministic_algorithms(True)
     rng = np.random.default_rng(config.seed)

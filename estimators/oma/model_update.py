@@ -35,10 +35,11 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from estimators.errors import EstimatorValueError, check_choice, check_observation
+from estimators.errors import EstimatorValueError, check_observation
 from estimators.metrics import observable_basis, repeated_groups
 from estimators.oma.selection import ModalEstimate
 from estimators.spectra import SpectralMatrix
+from railenv.errors import check_choice
 from railenv.modal import modal_analysis
 from railenv.track.input_psd import input_structure
 from railenv.vehicles.parameter_groups import group_matrices
@@ -102,19 +103,20 @@ def _nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return coef / col_scale
 
 
-def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation: np.ndarray,
+def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation: np.ndarray,
                  *, rail_observation: np.ndarray | None = None, fit_groups=None,
                  coherence=None, band_hz: tuple[float, float] = (0.3, 12.0),
                  quantity: str = "acceleration", max_relative_std: float = 0.05,
                  max_nfev: int = 40) -> ModelUpdate:
-    """Update ``nominal``'s parameter groups against measured spectra; return its modes.
+    """Update the parameter groups of the nominal ``vehicle`` against measured spectra; return
+    its modes.
 
     Parameters
     ----------
     spectra : SpectralMatrix
         Measured S[f, i, j] = E[Y_i Y_j*] of the channels [units²/Hz].
-    nominal : VehicleModel
-        The vehicle the fit starts from (the one the analyst knows).
+    vehicle : VehicleModel
+        The nominal vehicle the fit starts from (the one the analyst knows).
     speed_mps : float
         Constant speed of the run [m/s].
     observation : ndarray, shape (n_channels, n_dof)
@@ -140,20 +142,20 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     check_choice("quantity", quantity, ("displacement", "acceleration"))
     if not speed_mps > 0:
         raise EstimatorValueError(f"speed_mps={speed_mps!r} must be > 0")
-    split = group_matrices(nominal)
+    split = group_matrices(vehicle)
     if fit_groups is None:
         fit_groups = [g for g in split.groups if g not in DEFAULT_FIXED]
     unknown = [g for g in fit_groups if g not in split.groups]
     if unknown:
         raise EstimatorValueError(
-            f"fit_groups {unknown} are not parameter groups of {nominal.name!r} "
+            f"fit_groups {unknown} are not parameter groups of {vehicle.name!r} "
             f"(it has {split.groups})")
     if not fit_groups:
         raise EstimatorValueError("fit_groups is empty; give at least one group to fit")
     fitted = [split.groups.index(g) for g in fit_groups]
     n_ch = spectra.S.shape[1]
-    c = check_observation(observation, n_ch, nominal)
-    e = np.zeros((n_ch, nominal.n_contacts)) if rail_observation is None else \
+    c = check_observation(observation, n_ch, vehicle)
+    e = np.zeros((n_ch, vehicle.n_contacts)) if rail_observation is None else \
         np.asarray(rail_observation, dtype=float)
     f_all = spectra.f_hz
     keep = (f_all >= band_hz[0]) & (f_all <= band_hz[1]) & (f_all > 0)
@@ -164,7 +166,7 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     w = 2 * np.pi * f
     gain = -(w**2) if quantity == "acceleration" else np.ones_like(w)
     g = spectra.psd()[keep]
-    structure = input_structure(nominal, coherence, speed_mps, f)
+    structure = input_structure(vehicle, coherence, speed_mps, f)
     diag = np.abs(np.einsum("fii->fi", g))
     if np.any(diag <= 0):
         raise EstimatorValueError("the measured auto-spectra must be > 0 in the band")
@@ -177,7 +179,7 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     n_groups = len(split.groups)
     jw = 1j * w
     counter = {"n": 0}
-    n_dof = nominal.n_dof
+    n_dof = vehicle.n_dof
 
     parts = (split.mass, split.damping, split.stiffness, split.rail_velocity_gain,
              split.rail_displacement_gain)
@@ -303,7 +305,7 @@ def update_model(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     theta_std = np.sqrt(np.clip(np.diag(cov), 0, None))
     scales_fit = np.ones(n_groups)
     scales_fit[fitted] = np.exp(result.x[:-1])
-    modal = _modes_with_uncertainty(split, scales_fit, fitted, cov[:-1, :-1], nominal, c,
+    modal = _modes_with_uncertainty(split, scales_fit, fitted, cov[:-1, :-1], vehicle, c,
                                     band_hz, max_relative_std)
     scales = {grp: float(scales_fit[i]) for i, grp in enumerate(split.groups)}
     scale_std = {grp: float(scales_fit[split.groups.index(grp)] * theta_std[j])
@@ -327,11 +329,9 @@ def _modes_with_uncertainty(split, scales, fitted, cov, nominal, c, band_hz,
                             max_relative_std) -> ModalEstimate:
     f, zeta, shapes, poles = _modes_in_band(split, scales, nominal, c, band_hz)
     n = f.size
-    empty = np.zeros(0)
     if n == 0:
-        return ModalEstimate(empty, empty, np.zeros((c.shape[0], 0), complex), empty, empty,
-                             np.zeros(0, int), empty, "model-update",
-                             f"the updated model has no mode in {band_hz} Hz")
+        return ModalEstimate.empty(f"the updated model has no mode in {band_hz} Hz",
+                                   n_channels=c.shape[0], method="model-update")
     # sensitivities d(f, ζ)/d(log s) by forward differences, same mode count assumed
     jac_f = np.zeros((n, len(fitted)))
     jac_z = np.zeros((n, len(fitted)))

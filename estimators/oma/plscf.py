@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft
 
-from estimators.errors import EstimatorValueError, check_choice
+from estimators.errors import EstimatorValueError
 from estimators.oma.lscf_reduction import ReducedLSCF
 from estimators.oma.stabilisation import (
     PoleSet,
@@ -43,6 +43,7 @@ from estimators.oma.stabilisation import (
     split_poles,
 )
 from estimators.spectra import SpectralMatrix, half_spectrum_from_correlation
+from railenv.errors import check_choice
 
 ROUTES = ("modulated", "lag_offset")
 BASES = ("z", "s")
@@ -123,12 +124,12 @@ class CorrelatedInputs:
             )
 
     @classmethod
-    def from_vehicle(cls, model, speed_mps: float, coherence=None, source: object = "sussman",
+    def from_vehicle(cls, vehicle, speed_mps: float, coherence=None, source: object = "sussman",
                      rails: str = "both") -> CorrelatedInputs:
         """Delays from the vehicle geometry at a constant speed; ``coherence`` a spatial
         coherence model Γ(n) (converted to f with n = f/V)."""
         temporal = None if coherence is None else (lambda f: coherence(np.asarray(f) / speed_mps))
-        return cls(tuple(model.contact_delays_s(speed_mps)), temporal, source, rails)
+        return cls(tuple(vehicle.contact_delays_s(speed_mps)), temporal, source, rails)
 
     @property
     def lags_s(self) -> tuple[float, ...]:

@@ -27,8 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
-from estimators.errors import EstimatorValueError, check_choice, check_observation
+from estimators.errors import EstimatorValueError, check_observation
 from estimators.spectra import SpectralMatrix
+from railenv.errors import check_choice
 from railenv.track.input_psd import input_structure
 
 
@@ -64,7 +65,7 @@ class RefinedModes:
         return int(self.frequencies_hz.size)
 
 
-def refine_modes(spectra: SpectralMatrix, nominal, speed_mps: float, observation: np.ndarray,
+def refine_modes(spectra: SpectralMatrix, vehicle, speed_mps: float, observation: np.ndarray,
                  *, quantity: str = "acceleration", coherence=None,
                  band_hz: tuple[float, float] = (0.3, 40.0), f0_guess_hz: float | None = None,
                  max_nfev: int = 100) -> RefinedModes:
@@ -74,12 +75,12 @@ def refine_modes(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     ----------
     spectra : SpectralMatrix
         Measured S[f, i, j] = E[Y_i Y_j*] of the channels.
-    nominal : VehicleModel
-        The vehicle the fit starts from.
+    vehicle : VehicleModel
+        The nominal vehicle the fit starts from.
     speed_mps : float
         Constant speed of the run.
     observation : ndarray, shape (n_channels, n_dof)
-        y = C q (e.g. ``candidate_sites(model).observation_matrices(names)[0]``).
+        y = C q (e.g. ``candidate_sites(vehicle).observation_matrices(names)[0]``).
     quantity : {"displacement", "acceleration"}
     coherence : callable n -> Γ, optional
         Spatial L/R coherence for two-rail vehicles.
@@ -91,7 +92,7 @@ def refine_modes(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     """
     check_choice("quantity", quantity, ("displacement", "acceleration"))
     n_ch = spectra.S.shape[1]
-    c = check_observation(observation, n_ch, nominal)
+    c = check_observation(observation, n_ch, vehicle)
     f_all = spectra.f_hz
     keep = (f_all >= band_hz[0]) & (f_all <= band_hz[1]) & (f_all > 0)
     if keep.sum() < 20:
@@ -99,7 +100,7 @@ def refine_modes(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     f = f_all[keep]
     w = 2 * np.pi * f
     g = spectra.psd()[keep] / ((w**4)[:, None, None] if quantity == "acceleration" else 1.0)
-    modes = nominal.modes()
+    modes = vehicle.modes()
     in_band = (modes.frequencies_hz >= band_hz[0] / 2) & (modes.frequencies_hz <= band_hz[1])
     if not in_band.any():
         raise EstimatorValueError(f"the nominal vehicle has no mode in {band_hz} Hz")
@@ -107,11 +108,11 @@ def refine_modes(spectra: SpectralMatrix, nominal, speed_mps: float, observation
     psi_dof = modes.mode_shapes[:, in_band]
     scaling = modes.modal_scaling[in_band]
     psi0 = c @ psi_dof
-    l2_0 = (nominal.T2.T @ psi_dof) / scaling[None, :]
-    l1_0 = (nominal.T1.T @ psi_dof) / scaling[None, :]
-    use_l1 = bool(np.any(nominal.T1))
-    n, n_c = lam0.size, nominal.n_contacts
-    structure = input_structure(nominal, coherence, speed_mps, f)
+    l2_0 = (vehicle.T2.T @ psi_dof) / scaling[None, :]
+    l1_0 = (vehicle.T1.T @ psi_dof) / scaling[None, :]
+    use_l1 = bool(np.any(vehicle.T1))
+    n, n_c = lam0.size, vehicle.n_contacts
+    structure = input_structure(vehicle, coherence, speed_mps, f)
     diag = np.abs(np.einsum("fii->fi", g))
     scale = np.sqrt(diag[:, :, None] * diag[:, None, :])
     iu = np.triu_indices(n_ch)

@@ -73,6 +73,18 @@ class ModalEstimate:
     message: str = ""
     criteria: SelectionCriteria = field(default_factory=SelectionCriteria)
 
+    @classmethod
+    def empty(cls, reason: str, *, n_channels: int, method: str,
+              source_frequencies_hz: np.ndarray | None = None,
+              criteria: SelectionCriteria | None = None) -> ModalEstimate:
+        """An estimate with no mode, saying why in ``message`` (``reason`` must be given)."""
+        if not reason:
+            raise EstimatorValueError("an empty ModalEstimate needs the reason nothing was found")
+        none = np.zeros(0)
+        sources = none if source_frequencies_hz is None else np.asarray(source_frequencies_hz)
+        return cls(none, none, np.zeros((n_channels, 0), complex), none, none,
+                   np.zeros(0, int), sources, method, reason, criteria or SelectionCriteria())
+
     @property
     def n_modes(self) -> int:
         return int(self.frequencies_hz.size)
@@ -135,11 +147,10 @@ def select_modes(stabilisation: Stabilisation,
             orders.append(ps.order)
     n_ch = stabilisation.pole_sets[0].shapes.shape[0] if n_orders else 0
     sources = _recurring_reals(reals, n_orders, criteria)
-    empty = np.zeros(0)
 
     def nothing(message: str) -> ModalEstimate:
-        return ModalEstimate(empty, empty, np.zeros((n_ch, 0), complex), empty, empty,
-                             np.zeros(0, int), sources, stabilisation.method, message, criteria)
+        return ModalEstimate.empty(message, n_channels=n_ch, method=stabilisation.method,
+                                   source_frequencies_hz=sources, criteria=criteria)
 
     if n_total == 0:
         return nothing(f"no stable complex poles in {band[0]:.3g}-{band[1]:.3g} Hz at any of "

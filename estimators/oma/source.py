@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimators.errors import EstimatorValueError, check_choice
+from estimators.errors import EstimatorValueError
 from estimators.spectra import SpectralMatrix
+from railenv.errors import check_choice
 
 
 def source_level(spectra: SpectralMatrix, f0_hz: float, channel: int, *,

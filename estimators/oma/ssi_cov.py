@@ -22,7 +22,7 @@ from estimators.oma.stabilisation import (
     label_poles,
     split_poles,
 )
-from estimators.spectra import _as_recording_array, correlation_matrix
+from estimators.spectra import as_recording_array, correlation_matrix
 
 
 def ssi_cov(x: object, fs_hz: float, *, n_block_rows: int, orders: Sequence[int],
@@ -43,7 +43,7 @@ def ssi_cov(x: object, fs_hz: float, *, n_block_rows: int, orders: Sequence[int]
     band_hz : (float, float), optional
         Keep poles with natural frequency inside (default 0..fs/2).
     """
-    x = _as_recording_array(x)
+    x = as_recording_array(x)
     n, n_ch = x.shape
     if not isinstance(n_block_rows, int) or n_block_rows < 2:
         raise EstimatorValueError(f"n_block_rows={n_block_rows!r} must be an integer >= 2")

@@ -22,71 +22,11 @@ The result still contains all wavelengths above the high-pass; EN 13848 bands co
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import scipy.fft
 
 from estimators.errors import EstimatorValueError
-
-
-@dataclass(frozen=True, eq=False)
-class RailProfileEstimate:
-    """Estimated rail profiles on a constant space step.
-
-    Attributes
-    ----------
-    x_m : ndarray, shape (n_x,)
-        Track positions [m] (the convention of ``railenv.simulate``'s ``track_position_m``
-        when ``origin_x_m`` is the vehicle's rearmost contact).
-    rails : dict str -> ndarray, shape (n_x,)
-        ``"left"``, ``"right"`` and/or ``"centre"`` profiles [m] (NaN where no channel covers).
-    channels : dict str -> ndarray, shape (n_x,)
-        The profile from each channel alone (for live validation).
-    dx_m : float
-    highpass_hz, lowpass_hz : float
-    """
-
-    x_m: np.ndarray
-    rails: dict
-    channels: dict
-    dx_m: float
-    highpass_hz: float
-    lowpass_hz: float
-    info: dict = field(default_factory=dict)
-
-    def psd(self, rail: str = "left", *, nperseg: int = 4096) -> tuple[np.ndarray, np.ndarray]:
-        """Spatial PSD (n [cycles/m], G [m²/(cycle/m)]) of one estimated rail over the range
-        every channel covers (Welch, one-sided)."""
-        import scipy.signal
-
-        if rail not in self.rails:
-            raise EstimatorValueError(f"rail={rail!r}; this estimate has {sorted(self.rails)}")
-        values = self.rails[rail][self.common_range()]
-        if values.size < nperseg:
-            raise EstimatorValueError(
-                f"the estimate covers {values.size} samples; nperseg={nperseg} needs more")
-        return scipy.signal.welch(values, fs=1.0 / self.dx_m, nperseg=nperseg)
-
-    def classify(self, rail: str = "left", family: str = "fra", *,
-                 wavelengths_m: tuple[float, float] = (3.0, 70.0), nperseg: int = 4096):
-        """Track class of one rail via :func:`railenv.track.classify`, fitted over
-        ``wavelengths_m`` (default EN 13848 D1-D2, where axle-box integration is reliable)."""
-        from railenv.track import classify
-
-        n, g = self.psd(rail, nperseg=nperseg)
-        keep = (n >= 1.0 / wavelengths_m[1]) & (n <= 1.0 / wavelengths_m[0])
-        return classify(n[keep], g[keep], family)
-
-    def common_range(self) -> slice:
-        """Index range where every rail and channel estimate is defined."""
-        defined = np.ones(self.x_m.size, bool)
-        for values in (*self.rails.values(), *self.channels.values()):
-            defined &= np.isfinite(values)
-        idx = np.nonzero(defined)[0]
-        if idx.size == 0:
-            raise EstimatorValueError("the channels do not overlap on the track")
-        return slice(idx[0], idx[-1] + 1)
+from estimators.track.estimates import RailProfileEstimate
 
 
 def _side(y_m: float) -> str:

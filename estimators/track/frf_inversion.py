@@ -19,11 +19,11 @@ import numpy as np
 
 from estimators.errors import EstimatorValueError, check_observation
 from estimators.spectra import SpectralMatrix
-from estimators.track.gonzalez import ProfilePSDEstimate
+from estimators.track.estimates import ProfilePSDEstimate
 from railenv.track.input_psd import input_structure_parts
 
 
-def frf_inversion(spectra: SpectralMatrix, model, speed_mps: float, observation: np.ndarray,
+def frf_inversion(spectra: SpectralMatrix, vehicle, speed_mps: float, observation: np.ndarray,
                   *, rail_observation: np.ndarray | None = None, quantity: str = "acceleration",
                   regularisation: float = 1e-6) -> ProfilePSDEstimate:
     """Estimate S_d(f) (and Γ(f) on two-rail models) from measured output spectra.
@@ -32,12 +32,12 @@ def frf_inversion(spectra: SpectralMatrix, model, speed_mps: float, observation:
     ----------
     spectra : SpectralMatrix
         Measured S[f, i, j] = E[Y_i Y_j*] of the channels.
-    model : VehicleModel
+    vehicle : VehicleModel
         The (nominal) vehicle.
     speed_mps : float
     observation : ndarray, shape (n_ch, n_dof)
         C with y = C q (in ``quantity`` units), e.g. from
-        ``railenv.candidate_sites(model).observation_matrices(names)[0]``.
+        ``railenv.candidate_sites(vehicle).observation_matrices(names)[0]``.
     rail_observation : ndarray, shape (n_ch, n_contacts), optional
         E with y = C q + E r (axle boxes of a model without wheel masses).
     quantity : {"displacement", "velocity", "acceleration"}
@@ -55,14 +55,14 @@ def frf_inversion(spectra: SpectralMatrix, model, speed_mps: float, observation:
         raise EstimatorValueError("spectra need lines above 0 Hz")
     s = spectra.psd()[positive]
     fp = f[positive]
-    c = check_observation(observation, s.shape[1], model)
-    transfer = np.einsum("od,fdc->foc", c, model.frf(fp, quantity))  # (n_f, n_ch, n_c)
+    c = check_observation(observation, s.shape[1], vehicle)
+    transfer = np.einsum("od,fdc->foc", c, vehicle.frf(fp, quantity))  # (n_f, n_ch, n_c)
     if rail_observation is not None:
         power = {"displacement": 0, "velocity": 1, "acceleration": 2}[quantity]
         transfer = transfer + np.asarray(rail_observation)[None] * \
             ((2j * np.pi * fp) ** power)[:, None, None]
-    two_rails = any(ct.rail != "centre" for ct in model.contacts)
-    same, cross = input_structure_parts(model, speed_mps, fp)
+    two_rails = any(ct.rail != "centre" for ct in vehicle.contacts)
+    same, cross = input_structure_parts(vehicle, speed_mps, fp)
     # a half car follows the centre line: one profile, no coherence to estimate
     structures = (same, cross) if two_rails else (same + cross,)
     fh = np.conj(np.swapaxes(transfer, 1, 2))

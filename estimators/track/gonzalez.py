@@ -16,6 +16,8 @@ import numpy as np
 
 from estimators.errors import EstimatorValueError
 from estimators.spectra import SpectralMatrix
+from estimators.track.estimates import ProfilePSDEstimate
+from railenv.track.input_psd import input_structure
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,47 +27,6 @@ class GonzalezCalibration:
     f_hz: np.ndarray
     transfer: np.ndarray
     speed_mps: float
-
-
-@dataclass(frozen=True, eq=False)
-class ProfilePSDEstimate:
-    """An estimated profile PSD.
-
-    Attributes
-    ----------
-    f_hz : ndarray, shape (n_f,)
-    psd_temporal : ndarray, shape (n_f,)
-        [m²/Hz] at the run's speed.
-    speed_mps : float
-    per_channel : ndarray, shape (n_f, n_ch) or None
-    coherence : ndarray, shape (n_f,) or None
-        L/R coherence Γ where the estimator gives one.
-    """
-
-    f_hz: np.ndarray
-    psd_temporal: np.ndarray
-    speed_mps: float
-    per_channel: np.ndarray | None = None
-    coherence: np.ndarray | None = None
-
-    @property
-    def n_cycles_per_m(self) -> np.ndarray:
-        return self.f_hz / self.speed_mps
-
-    @property
-    def psd_spatial(self) -> np.ndarray:
-        """G(n) = V G(f) [m²/(cycle/m)]."""
-        return self.psd_temporal * self.speed_mps
-
-    def classify(self, family: str = "sussman", band_hz: tuple[float, float] | None = None):
-        """Track class and fitted parameters via :func:`railenv.track.classify` over the lines
-        in ``band_hz`` (default all finite, positive lines)."""
-        from railenv.track import classify
-
-        keep = np.isfinite(self.psd_temporal) & (self.psd_temporal > 0) & (self.f_hz > 0)
-        if band_hz is not None:
-            keep &= (self.f_hz >= band_hz[0]) & (self.f_hz <= band_hz[1])
-        return classify(self.n_cycles_per_m[keep], self.psd_spatial[keep], family)
 
 
 def sussman_from_source(f0_hz: float, level_m2_hz: float, speed_mps: float):
@@ -120,3 +81,34 @@ def gonzalez_extract(calibration: GonzalezCalibration, spectra: SpectralMatrix,
     covered = np.isfinite(per_channel).any(axis=1)  # lines where some channel is calibrated
     psd[covered] = np.nanmedian(per_channel[covered], axis=1)
     return ProfilePSDEstimate(spectra.f_hz, psd, calibration.speed_mps, per_channel)
+
+
+def gonzalez_model_calibration(f_hz, vehicle, speed_mps: float, observation: np.ndarray,
+                               rail_observation: np.ndarray, coherence=None,
+                               ) -> GonzalezCalibration:
+    """Gonzalez transfer functions H_t(f) = G_out,ii/G_d from a vehicle model at ``speed_mps``
+    (eq. 3.21 with G_in = G_d W): the limit of a long calibration run on a known track with
+    that vehicle.
+
+    Parameters
+    ----------
+    f_hz : ndarray, shape (n_f,)
+    vehicle : VehicleModel
+        The (nominal) vehicle.
+    speed_mps : float
+    observation, rail_observation : ndarray, shapes (n_ch, n_dof) and (n_ch, n_contacts)
+        y = C q + E r of the accelerometer channels (``railenv.candidate_sites(vehicle)
+        .observation_matrices(names)``).
+    coherence : Coherence, optional
+        L/R coherence model of two-rail vehicles.
+    """
+    f = np.asarray(f_hz, dtype=float)
+    fp = np.where(f > 0, f, 1e-6)
+    w = 2 * np.pi * fp
+    h = -(w**2)[:, None, None] * (np.einsum("od,fdc->foc", observation,
+                                            vehicle.frf(fp, "displacement"))
+                                  + rail_observation[None])
+    structure = input_structure(vehicle, coherence, speed_mps, fp)
+    transfer = np.real(np.einsum("foc,fcd,fod->fo", h, structure, np.conj(h)))
+    transfer[f <= 0] = 0.0
+    return GonzalezCalibration(f, transfer, float(speed_mps))

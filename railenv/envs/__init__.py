@@ -1,5 +1,11 @@
-"""Gymnasium environments for sensor-layout and processing design, and their scoring."""
+"""Gymnasium environments for sensor-layout and processing design, and their scoring.
 
+Importing this package registers the ids of :data:`railenv.ENV_IDS` with Gymnasium, so
+``import railenv.envs`` followed by ``gymnasium.make("railenv/SensorLayout-v0")`` works, and so
+does ``gymnasium.make("railenv.envs:railenv/SensorLayout-v0")`` with nothing imported first.
+"""
+
+from railenv._registration import register_envs
 from railenv.envs.evaluate import (
     Evaluation,
     EvaluationSummary,
@@ -25,3 +31,5 @@ __all__ = [
     "evaluate_on",
     "realise",
 ]
+
+register_envs()

@@ -12,11 +12,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from railenv.envs.configs import scenario_config, score_config
 from railenv.envs.evaluate import Evaluation, evaluate_on
 from railenv.envs.processing import ProcessingConfig
-from railenv.envs.scenario import Scenario, ScenarioConfig, realise, resolve_vehicle
-from railenv.envs.scoring import ScoreConfig
-from railenv.errors import RailenvTypeError, RailenvValueError
+from railenv.envs.scenario import Scenario, realise, resolve_vehicle
+from railenv.errors import RailenvValueError
 from railenv.sensors import Layout, candidate_sites
 
 #: Bounds of the scenario context in the observation: speed [m/s], SNR [dB], duration [s],
@@ -74,53 +74,6 @@ class MaskedMultiDiscrete(_MaskedSampling, spaces.MultiDiscrete):
         return super().sample(mask=mask, probability=probability)
 
 
-#: What the environments draw unless told otherwise (on top of the ScenarioConfig defaults):
-#: the true vehicle scattered 15 % around the nominal one (with no scatter, grey-box
-#: identification starts at the answer), SNR 10-30 dB, and per site a 5 % chance each of a
-#: dropout and of spikes (faults the screening can detect, so redundancy pays).
-ENV_SCENARIO_DEFAULTS = {
-    "parameter_scatter": 0.15,
-    "snr_db": (10.0, 30.0),
-    "fault_probabilities": {kind: dict.fromkeys(("axle_box", "bogie", "body"), 0.05)
-                            for kind in ("dropout", "spikes")},
-}
-
-
-def scenario_config(vehicle, scenario) -> ScenarioConfig:
-    """A ScenarioConfig from the ``scenario`` kwarg (None, a dict or a config). For None or a
-    dict, ``vehicle`` and :data:`ENV_SCENARIO_DEFAULTS` fill in what the dict does not give."""
-    if scenario is None:
-        scenario = {}
-    if isinstance(scenario, dict):
-        values = {"vehicle": resolve_vehicle(vehicle), **ENV_SCENARIO_DEFAULTS, **scenario}
-        return ScenarioConfig.from_dict(values)
-    if isinstance(scenario, ScenarioConfig):
-        return scenario
-    raise RailenvTypeError(
-        f"scenario must be None, a dict or a ScenarioConfig, got {type(scenario).__name__}")
-
-
-def as_config(value, cls, name: str, default):
-    """``value`` as a ``cls`` config: None gives ``default()``, a dict ``cls.from_dict``."""
-    if value is None:
-        return default()
-    if isinstance(value, dict):
-        return cls.from_dict(value)
-    if isinstance(value, cls):
-        return value
-    raise RailenvTypeError(
-        f"{name} must be None, a dict or a {cls.__name__}, got {type(value).__name__}")
-
-
-def score_config(score) -> ScoreConfig:
-    return as_config(score, ScoreConfig, "score", ScoreConfig)
-
-
-def processing_config(processing, vehicle, fs_hz: float) -> ProcessingConfig:
-    return as_config(processing, ProcessingConfig, "processing",
-                     lambda: ProcessingConfig.default_for(vehicle, fs_hz=fs_hz))
-
-
 class RailenvBase(gym.Env):
     """Scenario sampling, candidate sites and the terminal evaluation shared by the envs."""
 
@@ -128,7 +81,7 @@ class RailenvBase(gym.Env):
 
     def __init__(self, vehicle="17dof", scenario=None, score=None, sites: Sequence | None = None,
                  scenario_pool: int | None = None, render_mode: str | None = None) -> None:
-        self.scenario_config = scenario_config(vehicle, scenario)
+        self.scenario_config = scenario_config(scenario, resolve_vehicle(vehicle))
         self.score_config = score_config(score)
         self.vehicle = self.scenario_config.vehicle
         catalogue = candidate_sites(self.vehicle)

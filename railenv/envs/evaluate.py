@@ -15,24 +15,14 @@ import numpy as np
 import pandas as pd
 
 from estimators.metrics import pair_modes, repeated_groups
-from estimators.track.axle_box import RailProfileEstimate
-from railenv.envs.identify import BandRMSEstimate, Identification, identify
+from railenv.envs.configs import processing_config, scenario_config, score_config
+from railenv.envs.identify import Identification, identify
 from railenv.envs.processing import ProcessingConfig
 from railenv.envs.scenario import Scenario, ScenarioConfig, measurement_rng, realise
-from railenv.envs.scoring import (
-    ScoreConfig,
-    band_rms_term,
-    modal_terms,
-    sensor_cost,
-    weighted_mean,
-)
+from railenv.envs.scoring import ScoreConfig, modal_terms, sensor_cost, track_scores, weighted_mean
 from railenv.errors import RailenvTypeError, RailenvValueError
 from railenv.measurement import measure
 from railenv.sensors import Layout, candidate_sites
-from railenv.standards.en13848 import TOLERANCES, band_edges, band_filter, compare
-
-#: Space step of the track comparison [m] (the de-facto step of recording cars).
-TRACK_DX_M = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,108 +69,6 @@ def as_layout(layout, vehicle) -> Layout:
         f"layout must be a Layout, a preset name or a sequence of site names, got {type(layout)}")
 
 
-def true_rail(scenario: Scenario, rail: str, positions_m: np.ndarray) -> np.ndarray:
-    profile = scenario.profile
-    return np.interp(positions_m, profile.x_m, profile.rail(rail), period=profile.length_m)
-
-
-def true_rail_section(scenario: Scenario, rail: str) -> np.ndarray:
-    """A true rail on a TRACK_DX_M grid over the section the run covered [m] (cached)."""
-    cache = scenario.__dict__.setdefault("_rail_sections", {})
-    if rail not in cache:
-        pos = scenario.response.track_position_m
-        cache[rail] = true_rail(scenario, rail, np.arange(pos.min(), pos.max(), TRACK_DX_M))
-    return cache[rail]
-
-
-def true_band_rms(scenario: Scenario, rail: str, band: str) -> float:
-    """Band-filtered RMS of a true rail over the section the run covered (cached)."""
-    cache = scenario.__dict__.setdefault("_band_rms", {})
-    if (rail, band) not in cache:
-        values = true_rail_section(scenario, rail)
-        cache[(rail, band)] = float(band_filter(values, TRACK_DX_M, band).std())
-    return cache[(rail, band)]
-
-
-def _psd_band_rms(estimate, band: str) -> float:
-    n, g = estimate.n_cycles_per_m, estimate.psd_spatial
-    lam_min, lam_max = band_edges(band)
-    keep = (n >= 1 / lam_max) & (n <= 1 / lam_min) & np.isfinite(g)
-    if keep.sum() < 2:
-        return np.nan
-    return float(np.sqrt(max(np.trapezoid(np.clip(g[keep], 0, None), n[keep]), 0.0)))
-
-
-def _classify(estimate, scenario: Scenario, family: str):
-    if isinstance(estimate, BandRMSEstimate):
-        return None  # band RMS alone does not give the class
-    try:
-        if isinstance(estimate, RailProfileEstimate):
-            rail = "left" if "left" in estimate.rails else next(iter(estimate.rails))
-            return estimate.classify(rail, family).track_class
-        v = estimate.speed_mps
-        return estimate.classify(family, band_hz=(v / 70.0, v / 3.0)).track_class
-    except (ValueError, ArithmeticError):
-        return None
-
-
-def track_scores(identification: Identification, scenario: Scenario, config: ScoreConfig):
-    """(track terms, table): one row per (rail, band) with true and estimated band RMS [m]
-    and whether the band is within tolerance (see :mod:`railenv.envs.scoring` for the rule
-    per kind of estimate: profiles in space, PSDs, or band RMS values)."""
-    estimate = identification.track
-    tol = TOLERANCES[config.tolerance]["longitudinal_level"]
-    if estimate is None:
-        terms = dict.fromkeys(("bands_within_tolerance", "band_rms", "class_correct"), 0.0)
-        return terms, pd.DataFrame(columns=["rail", "band", "rms_true_m", "rms_est_m", "pass"])
-    rows = []
-    if isinstance(estimate, BandRMSEstimate):
-        for (rail, band), rms_est in estimate.values.items():
-            if band not in config.bands:
-                continue
-            rms_true = true_band_rms(scenario, rail, band)
-            ratio = rms_est / rms_true
-            rows.append({"rail": rail, "band": band, "rms_true_m": rms_true,
-                         "rms_est_m": rms_est, "pass": bool(abs(ratio - 1) <= tol[band][0]),
-                         "note": "learned band RMS (no coherence to test)"})
-    elif isinstance(estimate, RailProfileEstimate):
-        window = estimate.common_range()
-        origin = estimate.info["origin_x_m"]
-        contacts = scenario.nominal.contacts
-        j = int(np.argmin([abs(c.x_m - origin) for c in contacts]))
-        positions = estimate.x_m[window] + scenario.response.track_position_m[0, j]
-        for rail, values in estimate.rails.items():
-            truth = true_rail(scenario, rail, positions)
-            table = compare(truth, values[window], estimate.dx_m, tolerance=config.tolerance,
-                            bands=config.bands)
-            for _, row in table.iterrows():
-                rows.append({"rail": rail, "band": row["band"],
-                             "rms_true_m": row["rms_reference_m"], "rms_est_m": row["rms_test_m"],
-                             "pass": bool(row["pass"]) if row["pass"] is not None else False,
-                             "note": row["note"]})
-    else:
-        rails = ("left", "right") if scenario.config.two_rails else ("centre",)
-        for band in config.bands:
-            rms_est = _psd_band_rms(estimate, band)
-            # the estimators give one profile PSD for both rails: compare with their mean RMS
-            rms_true = float(np.mean([true_band_rms(scenario, r, band) for r in rails]))
-            ratio = rms_est / rms_true
-            ok = bool(np.isfinite(ratio) and abs(ratio - 1) <= tol[band][0])
-            rows.append({"rail": "+".join(rails), "band": band, "rms_true_m": rms_true,
-                         "rms_est_m": rms_est, "pass": ok,
-                         "note": "" if np.isfinite(ratio) else "band not resolved by the spectra"})
-    table = pd.DataFrame(rows)
-    estimated_class = _classify(estimate, scenario, scenario.config.profile_family)
-    terms = {
-        "bands_within_tolerance": float(table["pass"].mean()) if len(table) else 0.0,
-        "band_rms": band_rms_term(table["rms_est_m"] / table["rms_true_m"], config)
-        if len(table) else 0.0,
-        "class_correct": float(estimated_class is not None
-                               and str(estimated_class) == str(scenario.track_class)),
-    }
-    return terms, table
-
-
 def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
                 score: ScoreConfig | None = None) -> Evaluation:
     """Measure ``layout`` on ``scenario``, identify with ``processing`` and score.
@@ -188,7 +76,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
     The measurement noise comes from :func:`railenv.envs.scenario.measurement_rng` of the
     scenario seed; the layout's sites carry the scenario's faults.
     """
-    config = score or ScoreConfig()
+    config = score_config(score)
     if not isinstance(processing, ProcessingConfig):
         raise RailenvTypeError(f"processing must be a ProcessingConfig, got {type(processing)}")
     layout = as_layout(layout, scenario.nominal)
@@ -210,7 +98,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
                          reference_groups=groups)
     terms = modal_terms(pairing.pairs, pairing.mac, f_ref, z_ref, modal.frequencies_hz,
                         modal.damping_ratios, config)
-    track_terms, track_table = track_scores(result, scenario, config)
+    track_terms, track_table = track_scores(result.track, scenario, config)
     catalogue = candidate_sites(scenario.nominal)
     cost = sensor_cost([catalogue[s].cost_class for s in layout.sites], config)
     modal_part = weighted_mean(terms, config.modal_weights)
@@ -262,14 +150,16 @@ def evaluate(layout, processing: ProcessingConfig | None = None,
     Parameters
     ----------
     layout : Layout, preset name or sequence of site names
-    processing : ProcessingConfig, optional (default settings)
-    scenario : ScenarioConfig, optional (default 17-DOF scenario)
+    processing : ProcessingConfig or dict, optional
+        Default: :meth:`ProcessingConfig.default_for` the scenario's vehicle.
+    scenario : ScenarioConfig or dict, optional
+        Default: :meth:`ScenarioConfig.env_default` (the envs' 17-DOF scenario).
     seeds : int or sequence of int
         Scenario seeds.
     score : ScoreConfig, optional
     """
-    scenario = scenario or ScenarioConfig()
-    processing = processing or ProcessingConfig()
+    scenario = scenario_config(scenario)
+    processing = processing_config(processing, scenario)
     layout = as_layout(layout, scenario.vehicle)
     evaluations = tuple(evaluate_on(layout, processing, realise(scenario, s), score)
                         for s in _check_seeds(seeds))
@@ -284,8 +174,8 @@ def evaluate_batch(layouts, processing: ProcessingConfig | None = None,
     """Score many layouts on the same seeds: one row per layout with the mean of every
     component. Seeds are the outer loop, so each scenario is simulated once and every layout
     is measured on it while it is in the cache."""
-    scenario = scenario or ScenarioConfig()
-    processing = processing or ProcessingConfig()
+    scenario = scenario_config(scenario)
+    processing = processing_config(processing, scenario)
     seeds = _check_seeds(seeds)
     layouts = [as_layout(layout, scenario.vehicle) for layout in layouts]
     terms: list[list[dict]] = [[] for _ in layouts]

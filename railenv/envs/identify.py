@@ -17,13 +17,18 @@ from estimators.oma.model_update import update_model
 from estimators.oma.selection import ModalEstimate
 from estimators.screening import screen_channels
 from estimators.spectra import SpectralMatrix, csd_matrix
-from estimators.track import axle_box_profile, frf_inversion
-from estimators.track.gonzalez import GonzalezCalibration, ProfilePSDEstimate, gonzalez_extract
+from estimators.track import (
+    BandRMSEstimate,
+    axle_box_profile,
+    frf_inversion,
+    gonzalez_extract,
+    gonzalez_model_calibration,
+    source_fit_psd,
+)
 from railenv.antialias import spectral_decimate
 from railenv.envs.processing import ProcessingConfig
 from railenv.measurement import Recording
 from railenv.sensors import candidate_sites
-from railenv.track.input_psd import input_structure
 
 #: Lowest frequency of the identification band [Hz].
 BAND_MIN_HZ = 0.3
@@ -43,7 +48,7 @@ class Identification:
     band_hz : (float, float)
         Identification band actually used.
     modal : ModalEstimate
-    track : RailProfileEstimate, ProfilePSDEstimate or None
+    track : estimators.track.TrackEstimate or None
     messages : dict
         Why an estimate is missing or partial (``"modal"``, ``"track"``).
     stabilisation : Stabilisation or None
@@ -62,21 +67,15 @@ class Identification:
     channels_used: tuple = ()
 
 
-def _empty_modal(n_ch: int, method: str, message: str) -> ModalEstimate:
-    empty = np.zeros(0)
-    return ModalEstimate(empty, empty, np.zeros((n_ch, 0), complex), empty, empty,
-                         np.zeros(0, int), empty, method, message)
-
-
 def _spectra(x: np.ndarray, fs: float, p: ProcessingConfig) -> SpectralMatrix:
     n = min(p.segment_length, x.shape[0] // 4)
     if p.spectral_method == "welch":
         return csd_matrix(x, fs, method="welch", nperseg=n, noverlap=int(p.overlap * n))
     beta = p.exp_window * fs / (n // 2) if p.exp_window > 0 else None
-    return csd_matrix(x, fs, method="correlogram", max_lag=n // 2, exp_window=beta)
+    return csd_matrix(x, fs, method="correlogram", max_lag=n // 2, exp_decay_per_s=beta)
 
 
-def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
+def identify(recording, processing: ProcessingConfig, vehicle, coherence=None,
              calibration_speed_mps: float | None = None) -> Identification:
     """Modal and track estimates of ``recording`` with the settings ``processing``.
 
@@ -84,7 +83,7 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
     ----------
     recording : railenv.Recording
     processing : ProcessingConfig
-    nominal : VehicleModel
+    vehicle : VehicleModel
         The vehicle the analyst knows (model updating starts from it; FRF inversion and the
         Gonzalez calibration use it).
     coherence : Coherence, optional
@@ -101,7 +100,7 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
                                           for j, why in screen.reasons.items())
     if not screen.ok.any():
         why = "every channel failed screening"
-        modal = _empty_modal(0, processing.oma_method, why)
+        modal = ModalEstimate.empty(why, n_channels=0, method=processing.oma_method)
         return Identification(None, recording.fs_hz, (BAND_MIN_HZ, BAND_MIN_HZ), modal, None,
                               {**messages, "modal": why, "track": why}, None, ())
     if screen.n_rejected:
@@ -113,7 +112,7 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
     fs = recording.fs_hz / q
     band = (BAND_MIN_HZ, min(processing.band_max_hz, FLAT_FRACTION * fs))
     spectra = _spectra(x, fs, processing)
-    catalogue = candidate_sites(nominal)
+    catalogue = candidate_sites(vehicle)
     c_dof, c_rail = catalogue.observation_matrices(recording.channel_names)
     n_ch = x.shape[1]
     stabilisation = None
@@ -121,7 +120,7 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
     method = processing.oma_method
 
     def run_update():
-        return update_model(spectra, nominal, speed, c_dof, rail_observation=c_rail,
+        return update_model(spectra, vehicle, speed, c_dof, rail_observation=c_rail,
                             coherence=coherence, band_hz=band)
 
     try:
@@ -136,22 +135,23 @@ def identify(recording, processing: ProcessingConfig, nominal, coherence=None,
                                         band_hz=band)
             else:
                 inputs = None if method == "plscf_classic" else \
-                    CorrelatedInputs.from_vehicle(nominal, speed, coherence)
+                    CorrelatedInputs.from_vehicle(vehicle, speed, coherence)
                 route = "lag_offset" if method == "plscf_lag_offset" else "modulated"
                 stabilisation = plscf(spectra, orders, band_hz=band, inputs=inputs, route=route)
             modal = select_modes(stabilisation)
     except (EstimatorValueError, np.linalg.LinAlgError) as error:
-        modal = _empty_modal(n_ch, method, f"{method} failed: {error}")
+        modal = ModalEstimate.empty(f"{method} failed: {error}", n_channels=n_ch,
+                                    method=method)
     if modal.message:
         messages["modal"] = modal.message
     if processing.track_estimator == "source_fit":
         try:
             update = update or run_update()
-            track, track_message = source_fit_profile(update, speed, fs), ""
+            track, track_message = source_fit_psd(update, speed, fs), ""
         except EstimatorValueError as error:
             track, track_message = None, f"source_fit: {error}"
     else:
-        track, track_message = _track(recording, processing, nominal, coherence, spectra,
+        track, track_message = _track(recording, processing, vehicle, coherence, spectra,
                                       speed, calibration_speed_mps, c_dof, c_rail)
     if track_message:
         messages["track"] = track_message
@@ -171,7 +171,7 @@ def learned_estimator(path: str):
     return _LEARNED[path]
 
 
-def _track(recording, processing, nominal, coherence, spectra, speed, calibration_speed,
+def _track(recording, processing, vehicle, coherence, spectra, speed, calibration_speed,
            c_dof, c_rail):
     kind = processing.track_estimator
     try:
@@ -185,45 +185,9 @@ def _track(recording, processing, nominal, coherence, spectra, speed, calibratio
         if kind == "axle_box":
             return axle_box_profile(recording), ""
         if kind == "frf_inversion":
-            return frf_inversion(spectra, nominal, speed, c_dof, rail_observation=c_rail), ""
+            return frf_inversion(spectra, vehicle, speed, c_dof, rail_observation=c_rail), ""
         return gonzalez_extract(gonzalez_model_calibration(
-            spectra.f_hz, nominal, calibration_speed or speed, c_dof, c_rail, coherence),
+            spectra.f_hz, vehicle, calibration_speed or speed, c_dof, c_rail, coherence),
             spectra), ""
     except EstimatorValueError as error:
         return None, f"{kind}: {error}"
-
-
-@dataclass(frozen=True)
-class BandRMSEstimate:
-    """Band RMS [m] per (rail, EN 13848 band) given directly by an estimator (learned
-    band-RMS models)."""
-
-    values: dict
-
-
-#: Lines of the analytic profile PSD of ``source_fit`` (log-spaced) [Hz].
-_SOURCE_FIT_LINES = 400
-
-
-def source_fit_profile(update, speed_mps: float, fs_hz: float) -> ProfilePSDEstimate:
-    """The profile PSD of the input fitted by model updating, G_d(f) = a/(f² + f₀²) [m²/Hz]
-    (the source pole of the thesis, Tables 4.2, 4.6, 4.10), on log-spaced lines up to fs/2."""
-    f = np.geomspace(1e-3 * speed_mps, fs_hz / 2, _SOURCE_FIT_LINES)
-    psd = update.source_level / (f**2 + update.source_f0_hz**2)
-    return ProfilePSDEstimate(f, psd, float(speed_mps))
-
-
-def gonzalez_model_calibration(f_hz, nominal, speed_mps, c_dof, c_rail,
-                               coherence=None) -> GonzalezCalibration:
-    """Gonzalez transfer functions H_t(f) = G_out,ii/G_d from the nominal model at
-    ``speed_mps`` (eq. 3.21 with G_in = G_d W): the limit of a long calibration run on a known
-    track with the nominal vehicle."""
-    f = np.asarray(f_hz, dtype=float)
-    fp = np.where(f > 0, f, 1e-6)
-    w = 2 * np.pi * fp
-    h = -(w**2)[:, None, None] * (np.einsum("od,fdc->foc", c_dof,
-                                            nominal.frf(fp, "displacement")) + c_rail[None])
-    structure = input_structure(nominal, coherence, speed_mps, fp)
-    transfer = np.real(np.einsum("foc,fcd,fod->fo", h, structure, np.conj(h)))
-    transfer[f <= 0] = 0.0
-    return GonzalezCalibration(f, transfer, float(speed_mps))

@@ -1,8 +1,10 @@
 """Render modes of the environments: ``ansi`` (a text table) and ``rgb_array`` (side and top
 view of the vehicle from its geometry with the placed sensors, and the last MAC matrix).
 
-``rgb_array`` draws on a matplotlib ``Figure`` with the Agg canvas (no pyplot state, no window);
-matplotlib is imported only here, when that mode is used.
+``rgb_array`` draws on a matplotlib ``Figure`` with the Agg canvas (no pyplot state, no window).
+matplotlib is not a base dependency of railenv: it is imported only here, when that mode is
+used, and a missing one raises Gymnasium's ``DependencyNotInstalled`` naming the extra
+(``pip install 'railenv[render]'``).
 """
 
 from __future__ import annotations
@@ -46,8 +48,11 @@ def rgb_array(vehicle, site_names, placed, evaluation) -> np.ndarray:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError as error:  # pragma: no cover - matplotlib is a declared extra
-        raise ImportError("render_mode='rgb_array' needs matplotlib (pip install "
-                          "'railenv[experiments]')") from error
+        from gymnasium.error import DependencyNotInstalled
+
+        raise DependencyNotInstalled(
+            "render_mode='rgb_array' needs matplotlib: pip install 'railenv[render]'"
+        ) from error
     catalogue = candidate_sites(vehicle)
     fig = Figure(figsize=(9.6, 4.8), dpi=80)
     canvas = FigureCanvasAgg(fig)

@@ -22,10 +22,16 @@ from pathlib import Path
 
 import numpy as np
 
-from railenv.errors import RailenvTypeError, RailenvValueError, check_dataclass_keys
+from railenv.errors import (
+    RailenvTypeError,
+    RailenvValueError,
+    check_choice,
+    check_dataclass_keys,
+)
 from railenv.faults import ClippingFault, DropoutFault, GainFault, OffsetFault, SpikeFault
 from railenv.sensors import COST_CLASSES, candidate_sites
 from railenv.simulation import Response, required_profile_length_m, simulate
+from railenv.standards.en13848 import band_filter
 from railenv.track import FRA, ISO8608, BogsjoCoherence, RationalCoherence, Sussman, synthesize
 from railenv.vehicles import VehicleModel, full_car_17dof, half_car_6dof, half_car_10dof, load
 from railenv.vehicles.parameter_groups import PARAMETER_GROUPS, scaled_vehicle, scatter_factors
@@ -43,6 +49,20 @@ PROFILE_DX_M = 0.05
 #: Wavenumber band of the synthesized track [cycles/m]: 200 m (the longest EN 13848 D3
 #: wavelength, alignment) to 0.35 m, so every scored band has its full content.
 PROFILE_N_BAND = (1.0 / 200.0, 2.83)
+#: Space step of the true track sections and of the track comparison [m] (the de-facto step
+#: of track recording cars).
+TRACK_DX_M = 0.25
+#: What the environments, :func:`railenv.envs.evaluate` and the command line draw unless told
+#: otherwise, on top of the ScenarioConfig field defaults (:meth:`ScenarioConfig.env_default`):
+#: the true vehicle scattered 15 % around the nominal one (with no scatter, grey-box
+#: identification starts at the answer), SNR 10-30 dB, and per site a 5 % chance each of a
+#: dropout and of spikes (faults the screening can detect, so redundancy pays).
+ENV_SCENARIO_DEFAULTS = {
+    "parameter_scatter": 0.15,
+    "snr_db": (10.0, 30.0),
+    "fault_probabilities": {kind: dict.fromkeys(("axle_box", "bogie", "body"), 0.05)
+                            for kind in ("dropout", "spikes")},
+}
 #: Size of the per-config cache of realised scenarios (a 17-DOF, 300 s, 200 Hz scenario holds
 #: about 35 MB).
 CACHE_SIZE = 24
@@ -149,10 +169,10 @@ class ScenarioConfig:
         object.__setattr__(self, "parameter_scatter", dict(scatter))
         object.__setattr__(self, "speed_mps", _check_range("speed_mps", self.speed_mps, 1, 100))
         object.__setattr__(self, "snr_db", _check_range("snr_db", self.snr_db, -10, 80))
-        _choice("speed_profile", self.speed_profile, SPEED_PROFILES)
+        check_choice("speed_profile", self.speed_profile, SPEED_PROFILES)
         if not 0 <= float(self.ramp_fraction) <= 0.5:
             raise RailenvValueError(f"ramp_fraction={self.ramp_fraction!r} must be in [0, 0.5]")
-        _choice("profile_family", self.profile_family, PROFILE_FAMILIES)
+        check_choice("profile_family", self.profile_family, PROFILE_FAMILIES)
         classes = self.profile_classes or DEFAULT_CLASSES[self.profile_family]
         classes = tuple(classes)
         for c in classes:
@@ -163,7 +183,7 @@ class ScenarioConfig:
                     f"profile_classes entry {c!r} is not a {self.profile_family} class "
                     f"({error})") from None
         object.__setattr__(self, "profile_classes", classes)
-        _choice("coherence", self.coherence, COHERENCE_MODELS)
+        check_choice("coherence", self.coherence, COHERENCE_MODELS)
         if not 10 <= float(self.duration_s) <= 3600:
             raise RailenvValueError(f"duration_s={self.duration_s!r} must be in [10, 3600] s")
         if not 20 <= float(self.fs_hz) <= 2000:
@@ -172,12 +192,12 @@ class ScenarioConfig:
         if not isinstance(probabilities, dict):
             raise RailenvValueError("fault_probabilities must be a dict kind -> {class: p}")
         for kind, per_class in probabilities.items():
-            _choice("fault_probabilities kind", kind, FAULT_KINDS)
+            check_choice("fault_probabilities kind", kind, FAULT_KINDS)
             if not isinstance(per_class, dict):
                 raise RailenvValueError(
                     f"fault_probabilities[{kind!r}] must be a dict site class -> probability")
             for cls, p in per_class.items():
-                _choice(f"fault_probabilities[{kind!r}] site class", cls, COST_CLASSES)
+                check_choice(f"fault_probabilities[{kind!r}] site class", cls, COST_CLASSES)
                 if not 0 <= float(p) <= 1:
                     raise RailenvValueError(
                         f"fault_probabilities[{kind!r}][{cls!r}]={p!r} must be in [0, 1]")
@@ -199,14 +219,21 @@ class ScenarioConfig:
         """Build from a dict; unknown keys raise ValueError listing the valid ones."""
         return cls(**check_dataclass_keys(cls, values))
 
+    @classmethod
+    def env_default(cls, vehicle="17dof", **overrides) -> ScenarioConfig:
+        """The default scenario of the environments, :func:`railenv.envs.evaluate` and the
+        command line for ``vehicle``: the field defaults, then
+        :data:`ENV_SCENARIO_DEFAULTS`, then ``overrides`` (field names, checked)."""
+        return cls.from_dict({"vehicle": vehicle, **ENV_SCENARIO_DEFAULTS, **overrides})
+
     @property
     def two_rails(self) -> bool:
         return any(c.rail != "centre" for c in self.vehicle.contacts)
 
-
-def _choice(name: str, value, allowed) -> None:
-    if value not in allowed:
-        raise RailenvValueError(f"{name}={value!r}; allowed: {', '.join(map(repr, allowed))}")
+    @property
+    def rails(self) -> tuple[str, ...]:
+        """The rails of the track: ``("left", "right")``, or ``("centre",)`` for half cars."""
+        return ("left", "right") if self.two_rails else ("centre",)
 
 
 def _spectrum(family: str, track_class):
@@ -238,6 +265,9 @@ class Scenario:
         Faults of every candidate site (a layout gets those of its sites).
     response : Response
         Every DOF and rail input, at ``config.fs_hz``.
+
+    The ``true_*`` methods read the realised track: they are for scoring and for the truth of
+    learned-estimator datasets, never for an estimator (DESIGN.md §6).
     """
 
     config: ScenarioConfig
@@ -253,10 +283,41 @@ class Scenario:
     faults: dict
     response: Response
 
+    _truth_cache: dict = field(default_factory=dict, repr=False)
+
     def context(self) -> dict:
         """What an agent may observe about the run: speed, SNR, duration, fs."""
         return {"speed_mps": self.speed_mps, "snr_db": self.snr_db,
                 "duration_s": float(self.config.duration_s), "fs_hz": float(self.config.fs_hz)}
+
+    @property
+    def rails(self) -> tuple[str, ...]:
+        """The rails of the track (:attr:`ScenarioConfig.rails`)."""
+        return self.config.rails
+
+    def true_rail(self, rail: str, positions_m: np.ndarray) -> np.ndarray:
+        """The true profile of ``rail`` at track positions ``positions_m`` [m] (periodic)."""
+        profile = self.profile
+        return np.interp(positions_m, profile.x_m, profile.rail(rail), period=profile.length_m)
+
+    def true_rail_section(self, rail: str) -> np.ndarray:
+        """The true ``rail`` on a :data:`TRACK_DX_M` grid over the section the run covered [m]
+        (cached)."""
+        key = ("section", rail)
+        if key not in self._truth_cache:
+            pos = self.response.track_position_m
+            self._truth_cache[key] = self.true_rail(
+                rail, np.arange(pos.min(), pos.max(), TRACK_DX_M))
+        return self._truth_cache[key]
+
+    def true_band_rms(self, rail: str, band: str) -> float:
+        """EN 13848 longitudinal-level RMS [m] of the true ``rail`` in ``band`` over the section
+        the run covered (cached)."""
+        key = ("band_rms", rail, band)
+        if key not in self._truth_cache:
+            values = self.true_rail_section(rail)
+            self._truth_cache[key] = float(band_filter(values, TRACK_DX_M, band).std())
+        return self._truth_cache[key]
 
 
 def _draw_faults(config: ScenarioConfig, nominal: VehicleModel, rng: np.random.Generator,

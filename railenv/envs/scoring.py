@@ -9,14 +9,19 @@ term in [0, 1] and an unidentified mode counting 0 in every term:
 * ``frequency`` — mean of 1 − min(|Δf|/f / ``frequency_error_cap``, 1);
 * ``damping`` — mean of 1 − min(|Δζ|/ζ / ``damping_error_cap``, 1).
 
-Track part, over the EN 13848 longitudinal-level bands ``bands`` (each term in [0, 1]):
+Track part, over the EN 13848 longitudinal-level bands ``bands`` (each term in [0, 1]), from
+any :class:`estimators.track.TrackEstimate` and one rule per term:
 
-* ``bands_within_tolerance`` — share of (rail, band) pairs passing. Profiles in space (axle-box
-  integration) pass with :func:`railenv.standards.en13848.compare` (|H| and coherence within
-  Table 2.4); PSD estimators (Gonzalez, FRF inversion) have no coherence to test, so a band
-  passes when its RMS is within the |H| tolerance of the true one;
+* ``bands_within_tolerance`` — share of (rail, band) pairs passing Table 2.4: the band's mean
+  |H| within the transfer-function tolerance and, where the estimate is a signal in space
+  (``rail_signals()``), the mean coherence γ² above its minimum
+  (:func:`railenv.standards.en13848.compare` against the true rail). A PSD or a band RMS has no
+  phase, so there |H| is the ratio of the band RMS values and no coherence is tested;
 * ``band_rms`` — mean of 1 − min(|RMS_est/RMS_true − 1| / ``band_rms_error_cap``, 1);
-* ``class_correct`` — 1 if the estimated class equals the true one.
+* ``class_correct`` — 1 if the class the estimate gives (``classify``) equals the true one.
+
+An estimate for :data:`estimators.track.ALL_RAILS` is compared with the mean of the true rails'
+band RMS values.
 
 Score = weight_modal · modal + weight_track · track − Σ sensor cost, with modal and track the
 weighted means of their terms.
@@ -27,10 +32,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
+from estimators.track import ALL_RAILS
 from railenv.errors import RailenvValueError, check_dataclass_keys
 from railenv.sensors import COST_CLASSES
-from railenv.standards.en13848 import BANDS, TOLERANCES
+from railenv.standards.en13848 import BANDS, TOLERANCES, compare
 
 MODAL_TERMS = ("identified_fraction", "mac", "frequency", "damping")
 TRACK_TERMS = ("bands_within_tolerance", "band_rms", "class_correct")
@@ -145,3 +152,68 @@ def band_rms_term(ratios, config: ScoreConfig) -> float:
 
 def sensor_cost(cost_classes, config: ScoreConfig) -> float:
     return float(sum(config.sensor_cost.get(c, 0.0) for c in cost_classes))
+
+
+TRACK_TABLE_COLUMNS = ("rail", "band", "rms_true_m", "rms_est_m", "pass", "note")
+
+
+def _signal_rows(signals, scenario, config: ScoreConfig) -> list[dict]:
+    """|H| and γ² of each estimated rail against the true one (EN 13848-2 comparison)."""
+    contacts = scenario.nominal.contacts
+    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in contacts]))
+    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    rows = []
+    for rail, values in signals.rails.items():
+        table = compare(scenario.true_rail(rail, positions), values, signals.dx_m,
+                        tolerance=config.tolerance, bands=config.bands)
+        for _, row in table.iterrows():
+            rows.append({"rail": rail, "band": row["band"],
+                         "rms_true_m": row["rms_reference_m"], "rms_est_m": row["rms_test_m"],
+                         "pass": bool(row["pass"]) if row["pass"] is not None else False,
+                         "note": row["note"]})
+    return rows
+
+
+def _band_rms_rows(estimate, scenario, config: ScoreConfig) -> list[dict]:
+    """|H| as the band RMS ratio (no phase, no coherence to test)."""
+    tol = TOLERANCES[config.tolerance]["longitudinal_level"]
+    rows = []
+    for (rail, band), rms_est in estimate.band_rms(config.bands).items():
+        rails = scenario.rails if rail == ALL_RAILS else (rail,)
+        rms_true = float(np.mean([scenario.true_band_rms(r, band) for r in rails]))
+        ratio = rms_est / rms_true
+        resolved = bool(np.isfinite(ratio))
+        rows.append({"rail": "+".join(rails), "band": band, "rms_true_m": rms_true,
+                     "rms_est_m": rms_est, "pass": resolved and abs(ratio - 1) <= tol[band][0],
+                     "note": "RMS ratio only (no signal, no coherence to test)" if resolved
+                     else "band not resolved by the estimate"})
+    return rows
+
+
+def estimated_class(estimate, family: str):
+    """The class ``estimate.classify`` gives in ``family``, or None where it cannot tell."""
+    try:
+        return estimate.classify(family).track_class
+    except (ValueError, ArithmeticError):
+        return None
+
+
+def track_scores(estimate, scenario, config: ScoreConfig) -> tuple[dict, pd.DataFrame]:
+    """(track terms, table) of a track estimate on a realised scenario: one table row per
+    (rail, band) with true and estimated band RMS [m] and whether the band is within
+    tolerance (the rules of the module docstring). ``estimate`` None scores 0 everywhere."""
+    if estimate is None:
+        terms = dict.fromkeys(TRACK_TERMS, 0.0)
+        return terms, pd.DataFrame(columns=list(TRACK_TABLE_COLUMNS))
+    signals = estimate.rail_signals()
+    rows = _signal_rows(signals, scenario, config) if signals is not None \
+        else _band_rms_rows(estimate, scenario, config)
+    table = pd.DataFrame(rows, columns=list(TRACK_TABLE_COLUMNS))
+    found = estimated_class(estimate, scenario.config.profile_family)
+    terms = {
+        "bands_within_tolerance": float(table["pass"].mean()) if len(table) else 0.0,
+        "band_rms": band_rms_term(table["rms_est_m"] / table["rms_true_m"], config)
+        if len(table) else 0.0,
+        "class_correct": float(found is not None and str(found) == str(scenario.track_class)),
+    }
+    return terms, table

@@ -7,13 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
-from railenv.envs.base import (
-    MaskedDiscrete,
-    RailenvBase,
-    check_placement,
-    placement_mask,
-    processing_config,
-)
+from railenv.envs.base import MaskedDiscrete, RailenvBase, check_placement, placement_mask
+from railenv.envs.configs import processing_config
 
 
 class SensorLayoutEnv(RailenvBase):
@@ -26,7 +21,8 @@ class SensorLayoutEnv(RailenvBase):
     at a time on candidate sites (axle boxes, bogie frames, car body) and stops. The layout is
     then measured on the scenario, identified with fixed processing settings
     (:class:`railenv.envs.ProcessingConfig`, default fitted to the vehicle: grey-box model
-    updating and axle-box integration) and scored (:class:`railenv.envs.ScoreConfig`).
+    updating for the modes, and for the track the input spectrum fitted with it, the source
+    fit) and scored (:class:`railenv.envs.ScoreConfig`).
 
     ## Action Space
 
@@ -63,7 +59,7 @@ class SensorLayoutEnv(RailenvBase):
 
     * ``vehicle``: ``"6dof"``, ``"10dof"``, ``"17dof"`` (default), a VehicleModel or a TOML path.
     * ``scenario``: ScenarioConfig, or a dict of its fields completed by
-      :data:`railenv.envs.base.ENV_SCENARIO_DEFAULTS` (default: the vehicle scattered 15 %,
+      :data:`railenv.envs.scenario.ENV_SCENARIO_DEFAULTS` (default: the vehicle scattered 15 %,
       speed 20–30 m/s, Sussman A–C, 300 s at 200 Hz, SNR 10–30 dB, 5 % dropout and spike
       faults per site).
     * ``score``: ScoreConfig or dict. ``processing``: ProcessingConfig or dict.
@@ -85,8 +81,7 @@ class SensorLayoutEnv(RailenvBase):
         super().__init__(vehicle, scenario, score, sites, scenario_pool, render_mode)
         n = len(self.site_names)
         self._set_budget(budget, min_sensors)
-        self.processing = processing_config(processing, self.vehicle,
-                                            float(self.scenario_config.fs_hz))
+        self.processing = processing_config(processing, self.scenario_config)
         self.action_space = MaskedDiscrete(n + 1)
         self.action_space.attach(self)
         self.observation_space = spaces.Dict({

@@ -143,7 +143,7 @@ def _moving_mean(x: np.ndarray, n: int) -> np.ndarray:
     return np.convolve(padded, kernel, mode="valid")
 
 
-def _welch_pair(x: np.ndarray, y: np.ndarray, fs: float, nperseg: int):
+def welch_pair(x: np.ndarray, y: np.ndarray, fs: float, nperseg: int):
     """(f, G_xx, G_yy, G_xy) by Welch's method with a Hann window, 50 % overlap and mean
     removal per segment — ``scipy.signal.welch``/``csd`` defaults, with one FFT per segment
     and signal. G_xy = E[X* Y] (scipy's convention: the transfer function is G_xy/G_xx)."""
@@ -213,7 +213,7 @@ def compare(reference: object, test: object, dx_m: float, component: str = "long
                                 f"× {nperseg * dx:.0f} m)"})
             rows.append(row)
             continue
-        f, gxx, gyy, gxy = _welch_pair(x, y, 1.0 / dx, nperseg)
+        f, gxx, gyy, gxy = welch_pair(x, y, 1.0 / dx, nperseg)
         sel = (f >= 1.0 / lam_max) & (f <= 1.0 / lam_min)
         h = gxy[sel] / gxx[sel]
         gamma2 = np.abs(gxy[sel]) ** 2 / (gxx[sel] * gyy[sel])

@@ -12,7 +12,7 @@ from railenv.track.spectra import TrackSpectrum, as_spatial_frequency
 _RAIL_WEIGHTS = {"left": (1.0, 0.0), "right": (0.0, 1.0), "centre": (0.5, 0.5)}
 
 
-def input_structure_parts(model, speed_mps: float, f_hz: object) -> tuple[np.ndarray, np.ndarray]:
+def input_structure_parts(vehicle, speed_mps: float, f_hz: object) -> tuple[np.ndarray, np.ndarray]:
     """The same-rail and cross-rail parts of G_in/G_d, delay phases included.
 
     Returns (P, Q), each complex of shape (n_f, n_contacts, n_contacts), with
@@ -21,28 +21,28 @@ def input_structure_parts(model, speed_mps: float, f_hz: object) -> tuple[np.nda
     """
     speed = check_positive("speed_mps", speed_mps)
     f = np.atleast_1d(as_spatial_frequency(f_hz, "f_hz"))
-    weights = np.array([_RAIL_WEIGHTS[c.rail] for c in model.contacts])  # (n_c, 2)
+    weights = np.array([_RAIL_WEIGHTS[c.rail] for c in vehicle.contacts])  # (n_c, 2)
     same = weights[:, :1] @ weights[:, :1].T + weights[:, 1:] @ weights[:, 1:].T
     cross = weights[:, :1] @ weights[:, 1:].T + weights[:, 1:] @ weights[:, :1].T
-    tau = model.contact_delays_s(speed)
+    tau = vehicle.contact_delays_s(speed)
     phase = np.exp(2j * np.pi * f[:, None, None] * (tau[None, None, :] - tau[None, :, None]))
     return same[None] * phase, cross[None] * phase
 
 
-def input_structure(model, coherence: Coherence | None, speed_mps: float,
+def input_structure(vehicle, coherence: Coherence | None, speed_mps: float,
                     f_hz: object) -> np.ndarray:
     """W(f) = G_in/G_d = P + Γ(f/V) Q, shape (n_f, n_contacts, n_contacts) (coherence None:
     Γ = 1)."""
-    same, cross = input_structure_parts(model, speed_mps, f_hz)
+    same, cross = input_structure_parts(vehicle, speed_mps, f_hz)
     if coherence is None:
         return same + cross
     n = np.atleast_1d(np.asarray(f_hz, dtype=float)) / speed_mps
     return same + np.asarray(coherence(n), dtype=float)[:, None, None] * cross
 
 
-def input_psd(model, spectrum: TrackSpectrum, coherence: Coherence | None,
+def input_psd(vehicle, spectrum: TrackSpectrum, coherence: Coherence | None,
               speed_mps: float, f_hz: object) -> np.ndarray:
-    """G_in(f) for all contacts of ``model`` at constant speed.
+    """G_in(f) for all contacts of ``vehicle`` at constant speed.
 
     G_in[i, j](f) = G_d(f) W_ij(n) e^{+jω(τ_j − τ_i)},   n = f/V,
 
@@ -57,7 +57,7 @@ def input_psd(model, spectrum: TrackSpectrum, coherence: Coherence | None,
 
     Parameters
     ----------
-    model : VehicleModel
+    vehicle : VehicleModel
     spectrum : TrackSpectrum
     coherence : Coherence or None
     speed_mps : float
@@ -73,4 +73,4 @@ def input_psd(model, spectrum: TrackSpectrum, coherence: Coherence | None,
     speed = check_positive("speed_mps", speed_mps)
     f = np.atleast_1d(as_spatial_frequency(f_hz, "f_hz"))
     g_d = spectrum.psd(f / speed) / speed
-    return g_d[:, None, None] * input_structure(model, coherence, speed, f)
+    return g_d[:, None, None] * input_structure(vehicle, coherence, speed, f)

@@ -144,7 +144,7 @@ class VehicleBuilder:
         )
 
 
-def mirrored(model: VehicleModel) -> VehicleModel:
+def mirrored(vehicle: VehicleModel) -> VehicleModel:
     """The same vehicle running the other way: every x becomes −x, names are kept.
 
     Axle 1 and its sites (Z11, Z12) are then at the rear, so the profile reaches axle 4 first:
@@ -156,12 +156,12 @@ def mirrored(model: VehicleModel) -> VehicleModel:
     def flip(point: BodyPoint) -> BodyPoint:
         return replace(point, x_m=-point.x_m)
 
-    builder = VehicleBuilder(f"{model.name} (reversed)")
-    for body in model.bodies:
+    builder = VehicleBuilder(f"{vehicle.name} (reversed)")
+    for body in vehicle.bodies:
         builder.add_body(replace(body, x_m=-body.x_m))
-    for contact in model.contacts:
+    for contact in vehicle.contacts:
         builder.add_contact(replace(contact, x_m=-contact.x_m))
-    for element in model.elements:
+    for element in vehicle.elements:
         lower = element.lower if isinstance(element.lower, str) else flip(element.lower)
         builder.add_element(replace(element, upper=flip(element.upper), lower=lower))
-    return builder.build(parameters=model.parameters)
+    return builder.build(parameters=vehicle.parameters)

@@ -41,21 +41,21 @@ PARAMETER_GROUPS = ("body_mass", "bogie_mass", "wheel_mass", "primary_stiffness"
 MIN_SCALE = 0.2
 
 
-def _wheel_bodies(model: VehicleModel) -> set[str]:
-    return {b.name for b in model.bodies if b.dofs == ("bounce",) and b.name != "body"
-            and any(isinstance(e.lower, str) and e.upper.body == b.name for e in model.elements)}
+def _wheel_bodies(vehicle: VehicleModel) -> set[str]:
+    return {b.name for b in vehicle.bodies if b.dofs == ("bounce",) and b.name != "body"
+            and any(isinstance(e.lower, str) and e.upper.body == b.name for e in vehicle.elements)}
 
 
-def body_group(model: VehicleModel, body_name: str) -> str:
-    """``body_mass``, ``bogie_mass`` or ``wheel_mass`` for one body of ``model``."""
+def body_group(vehicle: VehicleModel, body_name: str) -> str:
+    """``body_mass``, ``bogie_mass`` or ``wheel_mass`` for one body of ``vehicle``."""
     if body_name == "body":
         return "body_mass"
-    return "wheel_mass" if body_name in _wheel_bodies(model) else "bogie_mass"
+    return "wheel_mass" if body_name in _wheel_bodies(vehicle) else "bogie_mass"
 
 
-def element_groups(model: VehicleModel, element) -> tuple[str, str]:
-    """(stiffness group, damping group) of one spring–damper of ``model``."""
-    wheels = _wheel_bodies(model)
+def element_groups(vehicle: VehicleModel, element) -> tuple[str, str]:
+    """(stiffness group, damping group) of one spring–damper of ``vehicle``."""
+    wheels = _wheel_bodies(vehicle)
     upper = element.upper.body
     lower = element.lower.body if isinstance(element.lower, BodyPoint) else None
     if upper in wheels and lower is None:
@@ -65,11 +65,11 @@ def element_groups(model: VehicleModel, element) -> tuple[str, str]:
     return "primary_stiffness", "primary_damping"
 
 
-def present_groups(model: VehicleModel) -> tuple[str, ...]:
-    """The groups that have at least one non-zero parameter in ``model``, in canonical order."""
-    found = {body_group(model, b.name) for b in model.bodies}
-    for e in model.elements:
-        k_group, c_group = element_groups(model, e)
+def present_groups(vehicle: VehicleModel) -> tuple[str, ...]:
+    """The groups that have at least one non-zero parameter in ``vehicle``, in canonical order."""
+    found = {body_group(vehicle, b.name) for b in vehicle.bodies}
+    for e in vehicle.elements:
+        k_group, c_group = element_groups(vehicle, e)
         if e.stiffness_n_per_m:
             found.add(k_group)
         if e.damping_ns_per_m:
@@ -77,7 +77,7 @@ def present_groups(model: VehicleModel) -> tuple[str, ...]:
     return tuple(g for g in PARAMETER_GROUPS if g in found)
 
 
-def _check_factors(model: VehicleModel, factors: dict) -> dict[str, float]:
+def _check_factors(vehicle: VehicleModel, factors: dict) -> dict[str, float]:
     if not isinstance(factors, dict):
         raise RailenvTypeError(f"factors must be a dict group -> scale, got {type(factors)}")
     check_known_names("parameter group", list(factors), PARAMETER_GROUPS)
@@ -90,30 +90,30 @@ def _check_factors(model: VehicleModel, factors: dict) -> dict[str, float]:
     return out
 
 
-def scaled_vehicle(model: VehicleModel, factors: dict[str, float], *,
+def scaled_vehicle(vehicle: VehicleModel, factors: dict[str, float], *,
                    name: str | None = None) -> VehicleModel:
-    """``model`` with every parameter of a group multiplied by ``factors[group]``.
+    """``vehicle`` with every parameter of a group multiplied by ``factors[group]``.
 
     Groups not named keep factor 1; the geometry (positions, contacts) is unchanged.
     """
-    factors = _check_factors(model, factors)
-    builder = VehicleBuilder(name or model.name)
-    for body in model.bodies:
-        s = factors.get(body_group(model, body.name), 1.0)
+    factors = _check_factors(vehicle, factors)
+    builder = VehicleBuilder(name or vehicle.name)
+    for body in vehicle.bodies:
+        s = factors.get(body_group(vehicle, body.name), 1.0)
         builder.add_body(replace(
             body, mass_kg=body.mass_kg * s,
             pitch_inertia_kgm2=None if body.pitch_inertia_kgm2 is None
             else body.pitch_inertia_kgm2 * s,
             roll_inertia_kgm2=None if body.roll_inertia_kgm2 is None
             else body.roll_inertia_kgm2 * s))
-    for contact in model.contacts:
+    for contact in vehicle.contacts:
         builder.add_contact(contact)
-    for element in model.elements:
-        k_group, c_group = element_groups(model, element)
+    for element in vehicle.elements:
+        k_group, c_group = element_groups(vehicle, element)
         builder.add_element(replace(
             element, stiffness_n_per_m=element.stiffness_n_per_m * factors.get(k_group, 1.0),
             damping_ns_per_m=element.damping_ns_per_m * factors.get(c_group, 1.0)))
-    return builder.build(parameters=model.parameters)
+    return builder.build(parameters=vehicle.parameters)
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,25 +147,25 @@ class GroupMatrices:
             self.rail_displacement_gain))
 
 
-def group_matrices(model: VehicleModel) -> GroupMatrices:
-    """Split M, C, K, T1, T2 of ``model`` into per-group parts (cached on the model).
+def group_matrices(vehicle: VehicleModel) -> GroupMatrices:
+    """Split M, C, K, T1, T2 of ``vehicle`` into per-group parts (cached on the model).
 
     Each part is the difference between the model with that group doubled and the nominal
     model, which is exact because the assembly is linear in every parameter.
     """
-    cached = model.__dict__.get("_group_matrices")
+    cached = vehicle.__dict__.get("_group_matrices")
     if cached is not None:
         return cached
-    groups = present_groups(model)
+    groups = present_groups(vehicle)
     names = ("mass", "damping", "stiffness", "rail_velocity_gain", "rail_displacement_gain")
-    nominal = [getattr(model, n) for n in names]
+    nominal = [getattr(vehicle, n) for n in names]
     parts: dict[str, list] = {n: [] for n in names}
     for group in groups:
-        doubled = scaled_vehicle(model, {group: 2.0})
+        doubled = scaled_vehicle(vehicle, {group: 2.0})
         for n, base in zip(names, nominal, strict=True):
             parts[n].append(getattr(doubled, n) - base)
     result = GroupMatrices(groups, *(np.array(parts[n]) for n in names))
-    model.__dict__["_group_matrices"] = result
+    vehicle.__dict__["_group_matrices"] = result
     return result
 
 

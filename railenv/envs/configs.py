@@ -1,0 +1,53 @@
+"""The one place the default scenario, processing and score configs come from, for the
+environments, :func:`railenv.envs.evaluate` and the command line.
+
+* scenario: :meth:`ScenarioConfig.env_default` (the field defaults and
+  :data:`railenv.envs.scenario.ENV_SCENARIO_DEFAULTS`), for the given vehicle;
+* processing: :meth:`ProcessingConfig.default_for` the scenario's nominal vehicle and rate;
+* score: :class:`ScoreConfig` defaults.
+
+Each resolver takes None (the default), a dict of fields (validated, unknown keys rejected,
+completed by the defaults) or a config object.
+"""
+
+from __future__ import annotations
+
+from railenv.envs.processing import ProcessingConfig
+from railenv.envs.scenario import ScenarioConfig
+from railenv.envs.scoring import ScoreConfig
+from railenv.errors import RailenvTypeError
+
+
+def scenario_config(scenario=None, vehicle="17dof") -> ScenarioConfig:
+    """A ScenarioConfig: None or a dict of fields is completed by
+    :meth:`ScenarioConfig.env_default` for ``vehicle`` (unless the dict names one)."""
+    if scenario is None:
+        scenario = {}
+    if isinstance(scenario, dict):
+        return ScenarioConfig.env_default(**{"vehicle": vehicle, **scenario})
+    if isinstance(scenario, ScenarioConfig):
+        return scenario
+    raise RailenvTypeError(
+        f"scenario must be None, a dict or a ScenarioConfig, got {type(scenario).__name__}")
+
+
+def processing_config(processing, scenario: ScenarioConfig) -> ProcessingConfig:
+    """A ProcessingConfig: None gives :meth:`ProcessingConfig.default_for` the scenario's
+    nominal vehicle at its rate; a dict is read with ``from_dict``."""
+    if processing is None:
+        return ProcessingConfig.default_for(scenario.vehicle, fs_hz=float(scenario.fs_hz))
+    return _as_config(processing, ProcessingConfig, "processing")
+
+
+def score_config(score=None) -> ScoreConfig:
+    """A ScoreConfig: None gives the defaults; a dict is read with ``from_dict``."""
+    return ScoreConfig() if score is None else _as_config(score, ScoreConfig, "score")
+
+
+def _as_config(value, cls, name: str):
+    if isinstance(value, dict):
+        return cls.from_dict(value)
+    if isinstance(value, cls):
+        return value
+    raise RailenvTypeError(
+        f"{name} must be None, a dict or a {cls.__name__}, got {type(value).__name__}")
