@@ -81,8 +81,11 @@ def test_env_checkers_with_small_non_default_kwargs(env_id):
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 def test_env_checkers_with_default_kwargs(env_id):
-    """The defaults: the 17-DOF vehicle, 300 s at 200 Hz (each scenario simulated once)."""
-    env = gym.make(env_id)
+    """The defaults: the 17-DOF vehicle, its 45 sites, 300 s at 200 Hz, the default processing
+    and score. ``scenario_pool=1`` is the one change: the checkers' resets then reuse one
+    simulated scenario instead of simulating a new one each time (the small-kwargs test
+    covers fresh draws)."""
+    env = gym.make(env_id, scenario_pool=1)
     gym_check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped)
 
@@ -173,24 +176,55 @@ def test_one_thousand_random_masked_episodes(env_id):
     assert np.std(rewards) > 0
 
 
-@pytest.mark.slow
-def test_maskable_ppo_trains_on_sensor_layout_six_dof():
-    """A few thousand steps of MaskablePPO; the trained policy places valid layouts."""
-    from sb3_contrib import MaskablePPO
+#: The PPO test's env: the small 6-DOF scenario without faults, and a sensor cost (0.1 per
+#: sensor) that dominates the spread of the accuracy terms, so that the better policy is known:
+#: few sensors, well placed. The test checks that learning works, not which layout is best.
+PPO_KWARGS = {"vehicle": "6dof", "scenario": {**SMALL, "fault_probabilities": {}},
+              "budget": 4, "min_sensors": 1,
+              "score": {"sensor_cost": dict.fromkeys(("axle_box", "bogie", "body"), 0.1)}}
+
+
+def _policy_rewards(env, policy, seeds, rng=None) -> np.ndarray:
+    """Terminal rewards of ``policy`` (deterministic; random masked play when None)."""
     from sb3_contrib.common.maskable.utils import get_action_masks
 
-    env = gym.make("railenv/SensorLayout-v0", budget=4, **SMALL_KWARGS)
-    model = MaskablePPO("MultiInputPolicy", env, n_steps=256, batch_size=64, seed=0,
+    rewards = []
+    for seed in seeds:
+        obs, info = env.reset(seed=seed)
+        done = False
+        while not done:
+            if policy is None:
+                action = int(rng.choice(np.flatnonzero(info["action_mask"])))
+            else:
+                action, _ = policy.predict(obs, action_masks=get_action_masks(env),
+                                           deterministic=True)
+                action = int(action)
+                assert info["action_mask"][action]
+            obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        rewards.append(reward)
+    return np.array(rewards)
+
+
+@pytest.mark.slow
+def test_maskable_ppo_trains_on_sensor_layout_six_dof():
+    """1,024 steps of MaskablePPO on 4 training scenarios; on 16 held-out scenarios (fresh
+    seeds) the trained policy beats the untrained one and random masked play, paired by
+    scenario (measured with policy seeds 0, 1, 2: +0.23, +0.23, +0.20 over the untrained
+    policy and +0.17, +0.17, +0.14 ± 0.04 over random play)."""
+    from sb3_contrib import MaskablePPO
+
+    train_env = gym.make("railenv/SensorLayout-v0", scenario_pool=4, **PPO_KWARGS)
+    model = MaskablePPO("MultiInputPolicy", train_env, n_steps=256, batch_size=64, seed=0,
                         verbose=0, device="cpu")
-    model.learn(total_timesteps=2048)
-    obs, info = env.reset(seed=123)
-    done = False
-    while not done:
-        action, _ = model.predict(obs, action_masks=get_action_masks(env), deterministic=True)
-        assert info["action_mask"][int(action)]
-        obs, reward, terminated, truncated, info = env.step(int(action))
-        done = terminated or truncated
-    assert np.isfinite(reward)
+    held_out_env = gym.make("railenv/SensorLayout-v0", **PPO_KWARGS)
+    held_out = range(1000, 1016)
+    untrained = _policy_rewards(held_out_env, model, held_out)
+    random_play = _policy_rewards(held_out_env, None, held_out, np.random.default_rng(5))
+    model.learn(total_timesteps=1024)
+    trained = _policy_rewards(held_out_env, model, held_out)
+    assert np.mean(trained - untrained) > 0.05, (trained, untrained)
+    assert np.mean(trained - random_play) > 0.05, (trained, random_play)
 
 
 @pytest.mark.slow

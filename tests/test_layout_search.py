@@ -1,26 +1,34 @@
-"""Layout search against the exhaustive optimum (the reference problem of
-experiments.optimize: 6-DOF, 19 sites, 5 sensors, 11,628 layouts)."""
+"""Layout search against the exhaustive optimum on the reference problem of
+experiments.optimize (6-DOF, 19 sites, one tiny scenario) with 3 sensors: 969 layouts, few
+enough to search exhaustively in the suite (``benchmarks/bench_layout_search.py`` runs the
+5-sensor, 11,628-layout version)."""
 
 import pytest
 
 from experiments.optimize import REFERENCE_SENSORS, reference_problem, run_search
 
 
+#: Sensors of the test's search problem (969 layouts of the 19 sites).
+TEST_SENSORS = 3
+
+
 @pytest.mark.slow
-def test_optuna_tpe_reaches_95_percent_of_the_exhaustive_optimum_in_1000_evaluations():
+def test_optuna_tpe_reaches_95_percent_of_the_exhaustive_optimum_in_a_fifth_of_the_space():
+    """TPE with 200 trials (21 % of the 969 layouts) reaches >= 95 % of the exhaustive optimum
+    (measured: 100 % with sampler seeds 0, 1 and 2; 150 trials reached it with 2 of 3)."""
     memo: dict = {}
-    exhaustive = run_search("exhaustive", reference_problem(memo, budget=20_000),
-                            REFERENCE_SENSORS, progress=False)
-    assert exhaustive.n_evaluations == 11_628
+    exhaustive = run_search("exhaustive", reference_problem(memo, budget=20_000), TEST_SENSORS,
+                            progress=False)
+    assert exhaustive.n_evaluations == 969
     optimum = exhaustive.score
     assert optimum > 0
-    tpe = run_search("optuna-tpe", reference_problem(memo, budget=1000), REFERENCE_SENSORS,
+    tpe = run_search("optuna-tpe", reference_problem(memo, budget=200), TEST_SENSORS,
                      seed=0, storage=None, progress=False)
-    assert tpe.n_evaluations <= 1000
+    assert tpe.n_evaluations <= 200
     assert tpe.score >= 0.95 * optimum, (tpe, exhaustive)
     # the exhaustive optimum is the best any method can report on this problem
-    greedy = run_search("greedy", reference_problem(memo), REFERENCE_SENSORS, progress=False)
-    assert greedy.score <= optimum + 1e-12 and greedy.n_evaluations <= 85
+    greedy = run_search("greedy", reference_problem(memo), TEST_SENSORS, progress=False)
+    assert greedy.score <= optimum + 1e-12 and greedy.n_evaluations <= 3 * 19
 
 
 def test_parallel_evaluation_gives_the_serial_result():
