@@ -7,7 +7,6 @@ import pytest
 
 from experiments.optimize import REFERENCE_SENSORS, reference_problem, run_search
 
-
 #: Sensors of the test's search problem (969 layouts of the 19 sites).
 TEST_SENSORS = 3
 
