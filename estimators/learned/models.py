@@ -6,8 +6,9 @@ Adam; mean-squared error (regression) or cross-entropy (class); a validation spl
 stopping on the validation loss with the best weights restored; ``torch.manual_seed``,
 deterministic algorithms and one intra-op thread during training (the chunking of a
 multi-threaded reduction can follow the machine's load, and these small MLPs gain nothing from
-threads), so the same data and config give the same weights bit for bit on one machine. Checkpoints are ``model.pt`` (the state dict) and ``config.json`` (the training
-config, the dataset spec, the normalisation statistics): :func:`load` rebuilds the estimator.
+threads), so the same data and config give the same weights bit for bit on one machine.
+Checkpoints are ``model.pt`` (the state dict) and ``config.json`` (the training config, the
+dataset spec, the normalisation statistics): :func:`load` rebuilds the estimator.
 """
 
 from __future__ import annotations
