@@ -117,7 +117,7 @@ def test_axle_box_profile_d1_against_the_true_profile(kind):
         table = compare(truth, estimate.rails[rail][window], DX).set_index("band")
         assert abs(table.loc["D1", "rms_ratio"] - 1) <= 0.05, (rail, table.loc["D1"])
         assert table.loc["D1", "coherence_mean"] >= 0.97, (rail, table.loc["D1"])
-        assert estimate.classify(rail, "fra").track_class == 5
+        assert estimate.classify("fra", rail=rail).track_class == 5
 
 
 @pytest.mark.slow
