@@ -16,11 +16,15 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/railenv demo
 
+# One BLAS/OpenMP thread per test worker: two xdist workers on two cores, each with a
+# multi-threaded BLAS, oversubscribe the machine (the suite took 323 s that way, 181 s so).
+ONE_THREAD := OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+
 test: $(STAMP)
-	$(PY) -m pytest -n 2
+	$(ONE_THREAD) $(PY) -m pytest -n 2
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -m "not slow"
+	$(ONE_THREAD) $(PY) -m pytest -n 2 -m "not slow"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check railenv estimators experiments tests benchmarks
