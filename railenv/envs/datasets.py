@@ -69,7 +69,7 @@ def sample(config: ScenarioConfig, sites: tuple, seed: int, n_grid: np.ndarray) 
         "band_rms": np.log10([scenario.true_band_rms(rail, band)
                               for rail in scenario.rails for band in BANDS]),
         "psd": true_profile_psd(scenario, n_grid),
-        "class_index": config.profile_classes.index(scenario.track_class),
+        "class_index": config.class_labels.index(scenario.class_label),
         "modal_hz": np.sort(modes[modes < MODAL_MAX_HZ]),
         "speed_mps": speed,
     }
@@ -99,7 +99,7 @@ def generate(spec: DatasetSpec, *, workers: int = 1, progress=None) -> Dataset:
             if progress:
                 progress()
     arrays = {name: np.array([row[name] for row in rows]) for name in ARRAYS}
-    return Dataset(spec, arrays, config.rails, tuple(str(c) for c in config.profile_classes))
+    return Dataset(spec, arrays, config.rails, config.class_labels)
 
 
 def regenerate(folder: Path, *, workers: int = 1) -> tuple[Dataset, bool]:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from railenv.envs import track_families
 from railenv.errors import (
     RailenvTypeError,
     RailenvValueError,
@@ -32,15 +33,21 @@ from railenv.faults import ClippingFault, DropoutFault, GainFault, OffsetFault, 
 from railenv.sensors import COST_CLASSES, candidate_sites
 from railenv.simulation import Response, required_profile_length_m, simulate
 from railenv.standards.en13848 import band_filter
-from railenv.track import FRA, ISO8608, BogsjoCoherence, RationalCoherence, Sussman, synthesize
+from railenv.track import BogsjoCoherence, RationalCoherence, synthesize
 from railenv.vehicles import VehicleModel, full_car_17dof, half_car_6dof, half_car_10dof, load
-from railenv.vehicles.parameter_groups import PARAMETER_GROUPS, scaled_vehicle, scatter_factors
+from railenv.vehicles.parameter_groups import (
+    PARAMETER_GROUPS,
+    PARAMETER_KINDS,
+    element_scatter_factors,
+    scaled_parameters,
+    scaled_vehicle,
+    scatter_factors,
+)
 
 VEHICLE_ALIASES = {"6dof": half_car_6dof, "10dof": half_car_10dof, "17dof": full_car_17dof,
                    "half_car_6dof": half_car_6dof, "half_car_10dof": half_car_10dof,
                    "full_car_17dof": full_car_17dof}
-PROFILE_FAMILIES = ("sussman", "iso8608", "fra")
-DEFAULT_CLASSES = {"sussman": ("A", "B", "C"), "iso8608": ("A", "B", "C"), "fra": (4, 5, 6)}
+SCATTER_KINDS = PARAMETER_KINDS
 COHERENCE_MODELS = ("bogsjo", "rational", "none")
 SPEED_PROFILES = ("constant", "ramp")
 FAULT_KINDS = ("gain", "offset", "dropout", "clipping", "spikes")
@@ -54,11 +61,17 @@ PROFILE_N_BAND = (1.0 / 200.0, 2.83)
 TRACK_DX_M = 0.25
 #: What the environments, :func:`railenv.envs.evaluate` and the command line draw unless told
 #: otherwise, on top of the ScenarioConfig field defaults (:meth:`ScenarioConfig.env_default`):
-#: the true vehicle scattered 15 % around the nominal one (with no scatter, grey-box
-#: identification starts at the answer), SNR 10-30 dB, and per site a 5 % chance each of a
-#: dropout and of spikes (faults the screening can detect, so redundancy pays).
+#: truths outside every estimator's model — each mass, inertia, spring and damper of the true
+#: vehicle scattered by its own 15 % (front and rear bogies, left and right suspensions
+#: differ), the car body's centre of mass off by 5 cm (std, both axes), a track family drawn
+#: per scenario among Sussman, ISO 8608, FRA and German — and SNR 10-30 dB, and per site a 5 %
+#: chance each of a dropout and of spikes (faults the screening can detect, so redundancy
+#: pays).
 ENV_SCENARIO_DEFAULTS = {
+    "scatter_kind": "element",
     "parameter_scatter": 0.15,
+    "body_com_offset_m": 0.05,
+    "profile_family": "mixed",
     "snr_db": (10.0, 30.0),
     "fault_probabilities": {kind: dict.fromkeys(("axle_box", "bogie", "body"), 0.05)
                             for kind in ("dropout", "spikes")},
@@ -122,14 +135,25 @@ class ScenarioConfig:
         Relative standard deviation of the true vehicle's parameters around the nominal ones,
         per group of :data:`railenv.vehicles.parameter_groups.PARAMETER_GROUPS` (a float applies
         to every group); 0 to 0.5. Default 0: the true vehicle is the nominal one.
+    scatter_kind : {"group", "element"}
+        ``group``: one factor per group (both bogies stay identical); ``element``: every mass,
+        inertia, stiffness and damping gets its own factor, with its group's std
+        (:func:`railenv.vehicles.parameter_groups.element_scatter_factors`).
+    body_com_offset_m : float
+        Standard deviation [m] of the car body's centre-of-mass offset, drawn independently
+        along x and y (0 to 1 m; 0: no offset). No estimator models it.
     speed_mps : float or (float, float)
         Constant speed or a uniform range [m/s], within 1–100.
     speed_profile : {"constant", "ramp"}
         ``ramp`` accelerates linearly by ``ramp_fraction`` of the drawn speed over the run.
     ramp_fraction : float
-    profile_family : {"sussman", "iso8608", "fra"}
-    profile_classes : tuple
-        Classes drawn uniformly (default: Sussman/ISO A–C, FRA 4–6).
+    profile_family : {"sussman", "iso8608", "fra", "german", "mixed"} or TrackSpectrum
+        The track's spectrum family; ``"mixed"`` draws one of the four per scenario; a
+        spectrum object (e.g. a :class:`railenv.track.TabulatedSpectrum` of a measured line)
+        is used as it is.
+    profile_classes : tuple, dict or None
+        Classes drawn uniformly (default: Sussman/ISO A–C, FRA 4–6, German low and high);
+        for ``"mixed"`` a dict family -> classes.
     coherence : {"bogsjo", "rational", "none"}
         L/R coherence of two-rail tracks (Bogsjö with the contact-point distance, or the
         rational model with Ω_s = 0.438 rad/m); ignored on half cars.
@@ -149,8 +173,10 @@ class ScenarioConfig:
     speed_mps: object = (20.0, 30.0)
     speed_profile: str = "constant"
     ramp_fraction: float = 0.1
-    profile_family: str = "sussman"
-    profile_classes: tuple | None = None
+    scatter_kind: str = "group"
+    body_com_offset_m: float = 0.0
+    profile_family: object = "sussman"
+    profile_classes: object = None
     coherence: str = "bogsjo"
     duration_s: float = 300.0
     fs_hz: float = 200.0
@@ -172,17 +198,15 @@ class ScenarioConfig:
         check_choice("speed_profile", self.speed_profile, SPEED_PROFILES)
         if not 0 <= float(self.ramp_fraction) <= 0.5:
             raise RailenvValueError(f"ramp_fraction={self.ramp_fraction!r} must be in [0, 0.5]")
-        check_choice("profile_family", self.profile_family, PROFILE_FAMILIES)
-        classes = self.profile_classes or DEFAULT_CLASSES[self.profile_family]
-        classes = tuple(classes)
-        for c in classes:
-            try:
-                _spectrum(self.profile_family, c)
-            except (ValueError, TypeError, KeyError) as error:
-                raise RailenvValueError(
-                    f"profile_classes entry {c!r} is not a {self.profile_family} class "
-                    f"({error})") from None
-        object.__setattr__(self, "profile_classes", classes)
+        check_choice("scatter_kind", self.scatter_kind, SCATTER_KINDS)
+        if not 0 <= float(self.body_com_offset_m) <= 1:
+            raise RailenvValueError(
+                f"body_com_offset_m={self.body_com_offset_m!r} must be in [0, 1] m")
+        family, classes = track_families.resolve(self.profile_family, self.profile_classes)
+        object.__setattr__(self, "_classes_by_family", classes)
+        if isinstance(family, str) and family != track_families.MIXED:
+            classes = classes[family]
+        object.__setattr__(self, "profile_classes", classes or None)
         check_choice("coherence", self.coherence, COHERENCE_MODELS)
         if not 10 <= float(self.duration_s) <= 3600:
             raise RailenvValueError(f"duration_s={self.duration_s!r} must be in [10, 3600] s")
@@ -235,13 +259,16 @@ class ScenarioConfig:
         """The rails of the track: ``("left", "right")``, or ``("centre",)`` for half cars."""
         return ("left", "right") if self.two_rails else ("centre",)
 
-
-def _spectrum(family: str, track_class):
-    if family == "sussman":
-        return Sussman(track_class=track_class)
-    if family == "iso8608":
-        return ISO8608(track_class=track_class)
-    return FRA(track_class=int(track_class))
+    @property
+    def class_labels(self) -> tuple[str, ...]:
+        """Labels of the tracks this config can draw: the classes of a single family
+        (``"A"``, ``"5"``), ``"family:class"`` for a mix, ``("user",)`` for a spectrum."""
+        by_family = self._classes_by_family
+        if not by_family:
+            return (track_families.USER_FAMILY,)
+        if len(by_family) == 1 and self.profile_family != track_families.MIXED:
+            return tuple(str(c) for c in next(iter(by_family.values())))
+        return tuple(f"{f}:{c}" for f, classes in by_family.items() for c in classes)
 
 
 @dataclass(frozen=True, eq=False)
@@ -254,11 +281,19 @@ class Scenario:
     seed : int
     nominal, vehicle : VehicleModel
         The vehicle the agent knows and the true one (scaled by ``scale_factors``).
-    scale_factors : dict group -> float
+    scale_factors : dict group or parameter key -> float
+        The true vehicle's factors (per group or per parameter key, by ``scatter_kind``).
     speed_mps : float
         Mean speed of the run [m/s] (the drawn speed for constant runs).
-    track_class : str or int
+    track_class : str, int or None
+        The drawn class (None for a user spectrum; :meth:`true_family_class` gives the class
+        a perfect estimate would report).
     profile : Profile
+    track_family : str
+        The drawn family (``"user"`` for a spectrum object).
+    track_spectrum : TrackSpectrum
+    body_offset_m : (float, float)
+        The true car body's centre-of-mass offset (Δx, Δy) [m].
     coherence : Coherence or None
     snr_db : float
     faults : dict site name -> tuple of fault objects
@@ -282,6 +317,9 @@ class Scenario:
     snr_db: float
     faults: dict
     response: Response
+    track_family: str = ""
+    track_spectrum: object = None
+    body_offset_m: tuple = (0.0, 0.0)
 
     _truth_cache: dict = field(default_factory=dict, repr=False)
 
@@ -294,6 +332,22 @@ class Scenario:
     def rails(self) -> tuple[str, ...]:
         """The rails of the track (:attr:`ScenarioConfig.rails`)."""
         return self.config.rails
+
+    @property
+    def class_label(self) -> str:
+        """This scenario's entry of :attr:`ScenarioConfig.class_labels`."""
+        labels = self.config.class_labels
+        for label in (str(self.track_class), f"{self.track_family}:{self.track_class}"):
+            if label in labels:
+                return label
+        return track_families.USER_FAMILY
+
+    def true_family_class(self) -> tuple[str, object]:
+        """(family, class) of the true track: the drawn ones for a named family, the
+        best-fitting family's class for a user spectrum (truth: for scoring only)."""
+        if self.track_family == track_families.USER_FAMILY:
+            return track_families.family_and_class(self.track_spectrum)
+        return self.track_family, self.track_class
 
     def true_rail(self, rail: str, positions_m: np.ndarray) -> np.ndarray:
         """The true profile of ``rail`` at track positions ``positions_m`` [m] (periodic)."""
@@ -360,10 +414,20 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         return cache[seed]
     rng = np.random.default_rng([seed, 0x5CE7])
     nominal = config.vehicle
-    factors = scatter_factors(config.parameter_scatter, rng)
-    vehicle = scaled_vehicle(nominal, factors) if factors else nominal
+    if config.scatter_kind == "element":
+        factors = element_scatter_factors(nominal, config.parameter_scatter, rng)
+    else:
+        factors = scatter_factors(config.parameter_scatter, rng)
+    offset = (0.0, 0.0)
+    if config.body_com_offset_m > 0:
+        offset = tuple(float(v) for v in config.body_com_offset_m * rng.standard_normal(2))
+    if config.scatter_kind == "element" or offset != (0.0, 0.0):
+        vehicle = scaled_parameters(nominal, factors, body_offset_m=offset)
+    else:
+        vehicle = scaled_vehicle(nominal, factors) if factors else nominal
     speed = float(rng.uniform(*config.speed_mps))
-    track_class = config.profile_classes[int(rng.integers(len(config.profile_classes)))]
+    family, track_class, spectrum = track_families.draw(config.profile_family,
+                                                        config._classes_by_family, rng)
     snr = float(rng.uniform(*config.snr_db))
     duration, fs = float(config.duration_s), float(config.fs_hz)
     faults = _draw_faults(config, nominal, rng, duration)
@@ -372,7 +436,6 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         half_gauge = max(abs(c.y_m) for c in nominal.contacts)
         coherence = BogsjoCoherence(2 * half_gauge) if config.coherence == "bogsjo" \
             else RationalCoherence()
-    spectrum = _spectrum(config.profile_family, track_class)
     v_max = speed * (1 + config.ramp_fraction) if config.speed_profile == "ramp" else speed
     length = required_profile_length_m(vehicle, v_max, duration) + 50.0
     profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence,
@@ -386,7 +449,7 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         response = simulate(vehicle, profile, speed, duration, fs)
         mean_speed = speed
     scenario = Scenario(config, seed, nominal, vehicle, factors, mean_speed, track_class,
-                        profile, coherence, snr, faults, response)
+                        profile, coherence, snr, faults, response, family, spectrum, offset)
     cache[seed] = scenario
     while len(cache) > CACHE_SIZE:
         cache.popitem(last=False)

@@ -18,6 +18,7 @@ from railenv.track.spectra import (
     SUSSMAN_CLASSES,
     Bilinear,
     Sussman,
+    TabulatedSpectrum,
     TrackSpectrum,
 )
 from railenv.track.synthesis import synthesize
@@ -39,6 +40,7 @@ __all__ = [
     "RationalCoherence",
     "SpectrumFit",
     "Sussman",
+    "TabulatedSpectrum",
     "TrackSpectrum",
     "WheelInputs",
     "classify",

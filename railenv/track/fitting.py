@@ -27,7 +27,7 @@ from railenv.track.spectra import (
 )
 
 FIT_FAMILIES = ("iso8608", "sussman", "fra", "german")
-CLASSIFY_FAMILIES = ("iso8608", "sussman", "fra")
+CLASSIFY_FAMILIES = ("iso8608", "sussman", "fra", "german")
 
 
 @dataclass(frozen=True)
@@ -55,11 +55,16 @@ class SpectrumFit:
 
 @dataclass(frozen=True)
 class Classification:
-    """Track class from a PSD estimate; ``fit`` is the fit the class was read from."""
+    """Track class from a PSD estimate; ``fit`` is the fit the class was read from.
+
+    ``misfits`` (family -> RMS of ln Ĝ − ln G of that family's class spectrum) is filled when
+    the family was chosen by :func:`classify` with ``family=None``.
+    """
 
     family: str
     track_class: object
     fit: SpectrumFit
+    misfits: dict = field(default_factory=dict)
 
 
 def _prepare(n: object, g: object) -> tuple[np.ndarray, np.ndarray]:
@@ -146,14 +151,26 @@ def _class_from_value(value: float, table: dict) -> str:
     return min(table, key=lambda c: abs(math.log(value / table[c])))
 
 
-def classify(n: object, G: object, family: str = "iso8608", *,
+def classify(n: object, G: object, family: str | None = "iso8608", *,
              component: str = "vertical") -> Classification:
-    """Track class of a PSD estimate.
+    """Track class of a PSD estimate, in a named family or in the best-fitting one.
 
     ``iso8608``: class A–H of the fitted G(n₀) (w = 2), limits at the geometric midpoints of
     Table 2.1. ``sussman``: class A–H of G_s fitted with n₀ = 0.1 cycles/m against
-    :data:`railenv.track.spectra.SUSSMAN_CLASSES`. ``fra``: class 1–6 of ``component``.
+    :data:`railenv.track.spectra.SUSSMAN_CLASSES`. ``fra``: class 1–6 of ``component``,
+    ``german``: level low/high, each the nearest in amplitude.
+
+    ``family=None`` chooses the family too: the one whose class spectrum fits the estimate
+    best (smallest RMS of ln Ĝ − ln G over the bins). A class spectrum is the fitted one for the
+    classes that are amplitude ranges (ISO 8608, Sussman) and the tabulated one for the classes
+    that are single spectra (FRA, German), so an amplitude between two FRA classes counts
+    against FRA. Nothing about the true family is needed.
     """
+    if family is None:
+        found = {f: classify(n, G, f, component=component) for f in CLASSIFY_FAMILIES}
+        misfits = {f: c.fit.log_rms_error for f, c in found.items()}
+        best = min(misfits, key=misfits.get)
+        return Classification(best, found[best].track_class, found[best].fit, misfits)
     check_choice("family", family, CLASSIFY_FAMILIES)
     if family == "iso8608":
         result = fit(n, G, "iso8608", waviness=2.0)
@@ -166,5 +183,6 @@ def classify(n: object, G: object, family: str = "iso8608", *,
         result = SpectrumFit("sussman", spectrum, {"g_s_m2": g_s, "n0_cycles_per_m": ISO_N0},
                              _log_rms(g, spectrum.psd(n_arr)), n_arr.size)
         return Classification(family, _class_from_value(g_s, SUSSMAN_CLASSES), result)
-    result = fit(n, G, "fra", component=component)
-    return Classification(family, result.parameters["track_class"], result)
+    result = fit(n, G, family, component=component)
+    key = "track_class" if family == "fra" else "level"
+    return Classification(family, result.parameters[key], result)

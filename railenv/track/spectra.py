@@ -233,3 +233,49 @@ class Sussman(TrackSpectrum):
     def corner_frequency_hz(self, speed_mps: float) -> float:
         """f₀ = n₀V [Hz], the source pole of the temporal PSD."""
         return self.n0 * check_positive("speed_mps", speed_mps)
+
+
+@dataclass(frozen=True, eq=False)
+class TabulatedSpectrum(TrackSpectrum):
+    """A spectrum given as a table, e.g. one measured on a user's line: G(n) interpolated
+    linearly in log G against log n, and extended beyond the table with the slope of its end
+    segments (power laws, as every family here is at its ends).
+
+    Parameters
+    ----------
+    n_cycles_per_m : array_like, shape (n_points,)
+        Increasing spatial frequencies [cycles/m], > 0, at least 2.
+    psd_m2_per_cycle_per_m : array_like, shape (n_points,)
+        One-sided G(n) [m²/(cycle/m)], > 0.
+    name : str
+        What the table is (kept for reports).
+    """
+
+    n_cycles_per_m: object
+    psd_m2_per_cycle_per_m: object
+    name: str = "user"
+
+    family: ClassVar[str] = "user"
+
+    def __post_init__(self) -> None:
+        n = as_spatial_frequency(self.n_cycles_per_m, "n_cycles_per_m").astype(float).ravel()
+        g = np.asarray(self.psd_m2_per_cycle_per_m, dtype=float).ravel()
+        if n.size < 2 or g.shape != n.shape:
+            raise RailenvValueError(
+                f"TabulatedSpectrum needs >= 2 points with matching shapes, got n {n.shape} "
+                f"and G {g.shape}")
+        if np.any(np.diff(n) <= 0):
+            raise RailenvValueError("TabulatedSpectrum.n_cycles_per_m must be increasing")
+        if not np.all(np.isfinite(g)) or np.any(g <= 0):
+            raise RailenvValueError("TabulatedSpectrum.psd_m2_per_cycle_per_m must be finite, > 0")
+        n.flags.writeable = g.flags.writeable = False
+        object.__setattr__(self, "n_cycles_per_m", n)
+        object.__setattr__(self, "psd_m2_per_cycle_per_m", g)
+
+    def psd(self, n: object) -> np.ndarray:
+        x = np.log(as_spatial_frequency(n))
+        xs, ys = np.log(self.n_cycles_per_m), np.log(self.psd_m2_per_cycle_per_m)
+        inside = np.interp(x, xs, ys)
+        low = ys[0] + (x - xs[0]) * (ys[1] - ys[0]) / (xs[1] - xs[0])
+        high = ys[-1] + (x - xs[-1]) * (ys[-1] - ys[-2]) / (xs[-1] - xs[-2])
+        return np.exp(np.where(x < xs[0], low, np.where(x > xs[-1], high, inside)))

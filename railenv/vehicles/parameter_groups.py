@@ -21,6 +21,15 @@ gives M = Σ_g s_g M_g, C = Σ_g s_g C_g, K = Σ_g s_g K_g, T1 = Σ_g s_g T1_g, 
 for scale factors s_g (1 = nominal). :func:`group_matrices` returns the M_g, ...;
 :func:`scaled_vehicle` rebuilds the vehicle with scaled groups (a true vehicle that differs
 from the nominal one an agent knows), and :func:`scatter_factors` draws the factors.
+
+The same holds one level down, per *element*: every mass and inertia of a body and every
+stiffness and damping of a spring–damper is its own parameter, keyed
+``"<body>.mass_kg"``, ``"<body>.pitch_inertia_kgm2"``, ``"<body>.roll_inertia_kgm2"``,
+``"<element>.stiffness_n_per_m"``, ``"<element>.damping_ns_per_m"``
+(:func:`parameter_keys`). :func:`scaled_parameters` scales them one by one (front and rear
+bogies, left and right suspensions then differ) and can move the car body's centre of mass;
+:func:`element_scatter_factors` draws one factor per key, and ``group_matrices(vehicle,
+"element")`` splits the matrices per key.
 """
 
 from __future__ import annotations
@@ -29,7 +38,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from railenv.errors import RailenvTypeError, RailenvValueError, check_known_names
+from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, check_known_names
 from railenv.vehicles.builder import VehicleBuilder
 from railenv.vehicles.components import BodyPoint
 from railenv.vehicles.model import VehicleModel
@@ -90,6 +99,69 @@ def _check_factors(vehicle: VehicleModel, factors: dict) -> dict[str, float]:
     return out
 
 
+#: Kinds of parameterisation: one factor per group, or one per body/element parameter.
+PARAMETER_KINDS = ("group", "element")
+_BODY_FIELDS = ("mass_kg", "pitch_inertia_kgm2", "roll_inertia_kgm2")
+_ELEMENT_FIELDS = ("stiffness_n_per_m", "damping_ns_per_m")
+
+
+def parameter_keys(vehicle: VehicleModel) -> tuple[str, ...]:
+    """Every non-zero mass, inertia, stiffness and damping of ``vehicle`` as
+    ``"<body or element name>.<field>"``, bodies then elements in model order."""
+    keys = [f"{b.name}.{f}" for b in vehicle.bodies for f in _BODY_FIELDS
+            if getattr(b, f) is not None]
+    keys += [f"{e.name}.{f}" for e in vehicle.elements for f in _ELEMENT_FIELDS
+             if getattr(e, f)]
+    return tuple(keys)
+
+
+def key_group(vehicle: VehicleModel, key: str) -> str:
+    """The parameter group (:data:`PARAMETER_GROUPS`) of one parameter key."""
+    name, field_name = key.rsplit(".", 1)
+    if field_name in _BODY_FIELDS:
+        return body_group(vehicle, name)
+    element = next(e for e in vehicle.elements if e.name == name)
+    k_group, c_group = element_groups(vehicle, element)
+    return k_group if field_name == "stiffness_n_per_m" else c_group
+
+
+def scaled_parameters(vehicle: VehicleModel, factors: dict[str, float], *,
+                      body_offset_m: tuple[float, float] = (0.0, 0.0),
+                      name: str | None = None) -> VehicleModel:
+    """``vehicle`` with each parameter key (:func:`parameter_keys`) multiplied by its factor.
+
+    Parameters
+    ----------
+    factors : dict key -> float
+        Scale per parameter key; keys not named keep factor 1.
+    body_offset_m : (float, float)
+        (Δx, Δy) [m] by which the car body's centre of mass moves in the car frame (its
+        inertias stay about the new centre; attachment points and sites stay where they are,
+        so the lever arms change).
+    """
+    if not isinstance(factors, dict):
+        raise RailenvTypeError(f"factors must be a dict key -> scale, got {type(factors)}")
+    check_known_names("parameter key", list(factors), parameter_keys(vehicle))
+    for key, value in factors.items():
+        if not (np.isfinite(float(value)) and float(value) > 0):
+            raise RailenvValueError(f"factors[{key!r}]={value!r} must be a finite scale > 0")
+    dx, dy = (float(v) for v in body_offset_m)
+    builder = VehicleBuilder(name or vehicle.name)
+    for body in vehicle.bodies:
+        scaled = {f: getattr(body, f) * float(factors.get(f"{body.name}.{f}", 1.0))
+                  for f in _BODY_FIELDS if getattr(body, f) is not None}
+        if body.name == "body":
+            scaled.update(x_m=body.x_m + dx, y_m=body.y_m + dy)
+        builder.add_body(replace(body, **scaled))
+    for contact in vehicle.contacts:
+        builder.add_contact(contact)
+    for element in vehicle.elements:
+        builder.add_element(replace(element, **{
+            f: getattr(element, f) * float(factors.get(f"{element.name}.{f}", 1.0))
+            for f in _ELEMENT_FIELDS}))
+    return builder.build(parameters=vehicle.parameters)
+
+
 def scaled_vehicle(vehicle: VehicleModel, factors: dict[str, float], *,
                    name: str | None = None) -> VehicleModel:
     """``vehicle`` with every parameter of a group multiplied by ``factors[group]``.
@@ -97,23 +169,20 @@ def scaled_vehicle(vehicle: VehicleModel, factors: dict[str, float], *,
     Groups not named keep factor 1; the geometry (positions, contacts) is unchanged.
     """
     factors = _check_factors(vehicle, factors)
-    builder = VehicleBuilder(name or vehicle.name)
-    for body in vehicle.bodies:
-        s = factors.get(body_group(vehicle, body.name), 1.0)
-        builder.add_body(replace(
-            body, mass_kg=body.mass_kg * s,
-            pitch_inertia_kgm2=None if body.pitch_inertia_kgm2 is None
-            else body.pitch_inertia_kgm2 * s,
-            roll_inertia_kgm2=None if body.roll_inertia_kgm2 is None
-            else body.roll_inertia_kgm2 * s))
-    for contact in vehicle.contacts:
-        builder.add_contact(contact)
-    for element in vehicle.elements:
-        k_group, c_group = element_groups(vehicle, element)
-        builder.add_element(replace(
-            element, stiffness_n_per_m=element.stiffness_n_per_m * factors.get(k_group, 1.0),
-            damping_ns_per_m=element.damping_ns_per_m * factors.get(c_group, 1.0)))
-    return builder.build(parameters=vehicle.parameters)
+    keys = {key: factors[key_group(vehicle, key)] for key in parameter_keys(vehicle)
+            if key_group(vehicle, key) in factors}
+    return scaled_parameters(vehicle, keys, name=name)
+
+
+def parameter_sets(vehicle: VehicleModel, kind: str = "group") -> dict[str, tuple[str, ...]]:
+    """The parameters scaled together: per group (``kind="group"``: name -> its keys, for the
+    groups present) or per key (``kind="element"``: key -> (key,))."""
+    check_choice("kind", kind, PARAMETER_KINDS)
+    keys = parameter_keys(vehicle)
+    if kind == "element":
+        return {key: (key,) for key in keys}
+    return {g: tuple(k for k in keys if key_group(vehicle, k) == g)
+            for g in present_groups(vehicle)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,25 +216,26 @@ class GroupMatrices:
             self.rail_displacement_gain))
 
 
-def group_matrices(vehicle: VehicleModel) -> GroupMatrices:
-    """Split M, C, K, T1, T2 of ``vehicle`` into per-group parts (cached on the model).
+def group_matrices(vehicle: VehicleModel, kind: str = "group") -> GroupMatrices:
+    """Split M, C, K, T1, T2 of ``vehicle`` into per-set parts (:func:`parameter_sets` of
+    ``kind``; cached on the model).
 
-    Each part is the difference between the model with that group doubled and the nominal
+    Each part is the difference between the model with that set doubled and the nominal
     model, which is exact because the assembly is linear in every parameter.
     """
-    cached = vehicle.__dict__.get("_group_matrices")
-    if cached is not None:
-        return cached
-    groups = present_groups(vehicle)
+    cache = vehicle.__dict__.setdefault("_group_matrices", {})
+    if kind in cache:
+        return cache[kind]
+    sets = parameter_sets(vehicle, kind)
     names = ("mass", "damping", "stiffness", "rail_velocity_gain", "rail_displacement_gain")
     nominal = [getattr(vehicle, n) for n in names]
     parts: dict[str, list] = {n: [] for n in names}
-    for group in groups:
-        doubled = scaled_vehicle(vehicle, {group: 2.0})
+    for keys in sets.values():
+        doubled = scaled_parameters(vehicle, dict.fromkeys(keys, 2.0))
         for n, base in zip(names, nominal, strict=True):
             parts[n].append(getattr(doubled, n) - base)
-    result = GroupMatrices(groups, *(np.array(parts[n]) for n in names))
-    vehicle.__dict__["_group_matrices"] = result
+    result = GroupMatrices(tuple(sets), *(np.array(parts[n]) for n in names))
+    cache[kind] = result
     return result
 
 
@@ -186,4 +256,25 @@ def scatter_factors(relative_std: dict[str, float], rng: np.random.Generator) ->
                 f"parameter scatter for {group!r} is {sigma!r}; allowed 0 <= σ <= 0.5")
         if sigma > 0:
             out[group] = max(1.0 + sigma * float(rng.standard_normal()), MIN_SCALE)
+    return out
+
+
+def element_scatter_factors(vehicle: VehicleModel, relative_std: dict[str, float],
+                            rng: np.random.Generator) -> dict[str, float]:
+    """One factor per parameter key: s = max(1 + σ·N(0, 1), MIN_SCALE), σ the relative std of
+    the key's group (``relative_std``, group -> σ; groups not named do not scatter). Keys are
+    drawn in :func:`parameter_keys` order, so the same generator state gives the same vehicle.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise RailenvTypeError("rng must be a numpy.random.Generator")
+    check_known_names("parameter group", list(relative_std), PARAMETER_GROUPS)
+    out = {}
+    for key in parameter_keys(vehicle):
+        sigma = float(relative_std.get(key_group(vehicle, key), 0.0))
+        if not 0.0 <= sigma <= 0.5:
+            raise RailenvValueError(
+                f"parameter scatter for {key_group(vehicle, key)!r} is {sigma!r}; "
+                "allowed 0 <= σ <= 0.5")
+        if sigma > 0:
+            out[key] = max(1.0 + sigma * float(rng.standard_normal()), MIN_SCALE)
     return out

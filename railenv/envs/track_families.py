@@ -1,0 +1,104 @@
+"""The track truths scenarios draw from: named spectrum families and their classes, a mix of
+families, or a spectrum object the user gives (e.g. a :class:`railenv.track.TabulatedSpectrum`
+of a measured line).
+
+Which family and class a scenario drew is truth: it reaches the score, never an estimator
+(estimators classify with :func:`railenv.track.classify` and ``family=None``, the best-fitting
+family).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from railenv.errors import RailenvTypeError, RailenvValueError, check_choice
+from railenv.track import FRA, ISO8608, GermanTrack, Sussman, TrackSpectrum, classify
+
+TRACK_FAMILIES = ("sussman", "iso8608", "fra", "german")
+#: ``profile_family="mixed"`` draws the family per scenario, uniformly among TRACK_FAMILIES.
+MIXED = "mixed"
+PROFILE_FAMILIES = (*TRACK_FAMILIES, MIXED)
+#: Classes drawn by default: Sussman/ISO A–C, FRA 4–6 (the better US classes), German both.
+DEFAULT_CLASSES = {"sussman": ("A", "B", "C"), "iso8608": ("A", "B", "C"), "fra": (4, 5, 6),
+                   "german": ("low", "high")}
+#: Family of a spectrum object that is not one of the named families.
+USER_FAMILY = "user"
+#: Wavelengths [m] over which the class of a user spectrum is read (EN 13848 D1-D2, as the
+#: estimators' classification in ``estimators.track.estimates``).
+CLASS_WAVELENGTHS_M = (3.0, 70.0)
+
+
+def spectrum_of(family: str, track_class) -> TrackSpectrum:
+    """The spectrum of a class of a named family."""
+    check_choice("family", family, TRACK_FAMILIES)
+    if family == "sussman":
+        return Sussman(track_class=track_class)
+    if family == "iso8608":
+        return ISO8608(track_class=track_class)
+    if family == "german":
+        return GermanTrack(level=track_class)
+    return FRA(track_class=int(track_class))
+
+
+def resolve(family, classes) -> tuple[object, dict]:
+    """Validate ``profile_family`` and ``profile_classes``; returns the family (a name or the
+    spectrum object) and the classes drawn per family (``{}`` for a spectrum object).
+
+    ``classes``: None (the defaults), a tuple for a single family, or for ``"mixed"`` a dict
+    family -> tuple (families not named keep their defaults).
+    """
+    if isinstance(family, TrackSpectrum):
+        if classes:
+            raise RailenvValueError(
+                "profile_classes applies to named families; a spectrum object is its own truth")
+        return family, {}
+    if not isinstance(family, str):
+        raise RailenvTypeError(
+            f"profile_family must be one of {PROFILE_FAMILIES} or a railenv.track spectrum "
+            f"object, got {type(family).__name__}")
+    check_choice("profile_family", family, PROFILE_FAMILIES)
+    families = TRACK_FAMILIES if family == MIXED else (family,)
+    if classes is None:
+        table = {f: DEFAULT_CLASSES[f] for f in families}
+    elif family == MIXED:
+        if not isinstance(classes, dict):
+            raise RailenvValueError(
+                "profile_classes for profile_family='mixed' must be a dict family -> classes")
+        unknown = [f for f in classes if f not in TRACK_FAMILIES]
+        if unknown:
+            raise RailenvValueError(
+                f"profile_classes names unknown families {unknown}; allowed {TRACK_FAMILIES}")
+        table = {f: tuple(classes.get(f, DEFAULT_CLASSES[f])) for f in families}
+    else:
+        table = {family: tuple(classes)}
+    for f, values in table.items():
+        if not values:
+            raise RailenvValueError(f"profile_classes for {f!r} is empty")
+        for c in values:
+            try:
+                spectrum_of(f, c)
+            except (ValueError, TypeError, KeyError) as error:
+                raise RailenvValueError(
+                    f"profile_classes entry {c!r} is not a {f} class ({error})") from None
+    return family, table
+
+
+def draw(family, classes: dict, rng: np.random.Generator) -> tuple[str, object, TrackSpectrum]:
+    """(family, class, spectrum) of one scenario. A single named family draws only the class
+    (one integer from ``rng``); ``"mixed"`` draws the family first; a spectrum object draws
+    nothing."""
+    if isinstance(family, TrackSpectrum):
+        return USER_FAMILY, None, family
+    if family == MIXED:
+        family = TRACK_FAMILIES[int(rng.integers(len(TRACK_FAMILIES)))]
+    options = classes[family]
+    track_class = options[int(rng.integers(len(options)))]
+    return family, track_class, spectrum_of(family, track_class)
+
+
+def family_and_class(spectrum: TrackSpectrum) -> tuple[str, object]:
+    """(family, class) a perfect estimate of ``spectrum`` would report: the best-fitting
+    family's class over :data:`CLASS_WAVELENGTHS_M` (the truth of a user spectrum)."""
+    n = np.geomspace(1.0 / CLASS_WAVELENGTHS_M[1], 1.0 / CLASS_WAVELENGTHS_M[0], 64)
+    found = classify(n, spectrum.psd(n), None)
+    return found.family, found.track_class
