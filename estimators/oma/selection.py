@@ -59,7 +59,11 @@ class ModalEstimate:
         Real stable poles |λ|/2π recurring over orders (source poles, e.g. f₀ = n₀V).
     method : str
     message : str
-        Empty when modes were found; otherwise why none were.
+        Empty when modes were found; otherwise why none were (or why some were left out).
+    criteria : SelectionCriteria
+    unobserved_hz : ndarray
+        Frequencies [Hz] of modes the method knows of but did not report, because the
+        channels do not see them or the data do not constrain them (model-based methods).
     """
 
     frequencies_hz: np.ndarray
@@ -72,6 +76,7 @@ class ModalEstimate:
     method: str
     message: str = ""
     criteria: SelectionCriteria = field(default_factory=SelectionCriteria)
+    unobserved_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def empty(cls, reason: str, *, n_channels: int, method: str,

@@ -6,8 +6,9 @@ A track estimate answers three questions, whatever the estimator behind it:
 * ``band_rms(bands)`` — the EN 13848 longitudinal-level RMS [m] per (rail, band);
 * ``spatial_psd(rail)`` — a profile PSD G(n) [m²/(cycle/m)] where the estimate has one
   (None for band RMS values);
-* ``classify(family)`` — the track class in a named family, read from that PSD over a
-  wavelength range (:func:`railenv.track.classify`);
+* ``classify(family)`` — the track class in a named family, or with ``family=None`` the
+  best-fitting family and its class, read from that PSD over a wavelength range
+  (:func:`railenv.track.classify`);
 
 and, for estimates that are signals in space, ``rail_signals()`` gives the profiles so that a
 scorer can test transfer function and coherence against a reference (EN 13848-2 live
@@ -46,7 +47,7 @@ class TrackEstimate(Protocol):
         """(n [cycles/m], G [m²/(cycle/m)]) of ``rail`` (default: the estimate's first rail), or
         None when the estimate has no PSD."""
 
-    def classify(self, family: str, *, rail: str | None = None,
+    def classify(self, family: str | None, *, rail: str | None = None,
                  wavelengths_m: tuple[float, float] | None = CLASS_WAVELENGTHS_M):
         """:class:`railenv.track.Classification` of the PSD in ``family``; raises
         EstimatorValueError when the estimate has no PSD."""
@@ -89,9 +90,10 @@ def band_rms_from_psd(n_cycles_per_m: np.ndarray, psd_spatial: np.ndarray, band:
     return float(np.sqrt(max(np.trapezoid(np.clip(g[keep], 0, None), n[keep]), 0.0)))
 
 
-def classify_psd(n_cycles_per_m: np.ndarray, psd_spatial: np.ndarray, family: str,
+def classify_psd(n_cycles_per_m: np.ndarray, psd_spatial: np.ndarray, family: str | None,
                  wavelengths_m: tuple[float, float] | None = CLASS_WAVELENGTHS_M):
-    """Class of a spatial PSD over ``wavelengths_m`` (None: every finite, positive line)."""
+    """Class of a spatial PSD over ``wavelengths_m`` (None: every finite, positive line), in
+    ``family`` or (None) in the best-fitting family."""
     from railenv.track import classify
 
     n, g = np.asarray(n_cycles_per_m), np.asarray(psd_spatial)
@@ -104,7 +106,7 @@ def classify_psd(n_cycles_per_m: np.ndarray, psd_spatial: np.ndarray, family: st
 class _ClassifiedFromPSD:
     """``classify`` for estimates that implement ``spatial_psd``."""
 
-    def classify(self, family: str, *, rail: str | None = None,
+    def classify(self, family: str | None, *, rail: str | None = None,
                  wavelengths_m: tuple[float, float] | None = CLASS_WAVELENGTHS_M):
         psd = self.spatial_psd(rail)
         if psd is None:
@@ -243,7 +245,7 @@ class BandRMSEstimate:
     def spatial_psd(self, rail: str | None = None) -> None:
         return None
 
-    def classify(self, family: str, *, rail: str | None = None,
+    def classify(self, family: str | None, *, rail: str | None = None,
                  wavelengths_m: tuple[float, float] | None = CLASS_WAVELENGTHS_M):
         raise EstimatorValueError("band RMS values alone do not give the track class")
 

@@ -83,7 +83,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
     faults = [f for site in layout.sites for f in scenario.faults.get(site, ())]
     recording = measure(scenario.response, layout, snr_db=scenario.snr_db, faults=faults,
                         rng=measurement_rng(scenario.seed))
-    result = identify(recording, processing, scenario.nominal, scenario.coherence,
+    result = identify(recording, processing, scenario.nominal,
                       calibration_speed_mps=float(np.mean(scenario.config.speed_mps)))
     truth = recording.truth
     target = truth.modes.frequencies_hz < config.target_max_hz

@@ -1,8 +1,9 @@
 """Run the estimators a :class:`~railenv.envs.processing.ProcessingConfig` names on a recording.
 
 What the estimators may use: the recording (data, fs, channel metadata, measured speed), the
-*nominal* vehicle, and the coherence model of the scenario family (a modelling choice, not the
-realised track). Never the truth.
+*nominal* vehicle, and the settings (among them the L/R coherence model the analyst assumes,
+``ProcessingConfig.coherence``, built from the nominal geometry). Never the truth: not the
+true vehicle, track family, class or coherence.
 """
 
 from __future__ import annotations
@@ -29,9 +30,13 @@ from railenv.antialias import spectral_decimate
 from railenv.envs.processing import ProcessingConfig
 from railenv.measurement import Recording
 from railenv.sensors import candidate_sites
+from railenv.track import BogsjoCoherence, RationalCoherence
 
-#: Lowest frequency of the identification band [Hz].
+#: Lowest frequency of the identification band (the reported modes) [Hz].
 BAND_MIN_HZ = 0.3
+#: Lowest frequency of the model update's fit [Hz]: lower than the modes' band, so that the
+#: fitted input spectrum covers the EN 13848 D3 wavelengths (up to 150 m, 0.13 Hz at 20 m/s).
+UPDATE_BAND_MIN_HZ = 0.1
 #: The anti-alias filter is flat up to this fraction of the (decimated) rate.
 FLAT_FRACTION = 0.4
 
@@ -75,6 +80,17 @@ def _spectra(x: np.ndarray, fs: float, p: ProcessingConfig) -> SpectralMatrix:
     return csd_matrix(x, fs, method="correlogram", max_lag=n // 2, exp_decay_per_s=beta)
 
 
+def assumed_coherence(processing: ProcessingConfig, vehicle):
+    """The L/R coherence model the analyst assumes (``processing.coherence``) for the nominal
+    vehicle: Bogsjö with its contact-point distance, the rational model, or none; None for
+    half cars."""
+    if processing.coherence == "none" or all(c.rail == "centre" for c in vehicle.contacts):
+        return None
+    if processing.coherence == "rational":
+        return RationalCoherence()
+    return BogsjoCoherence(2 * max(abs(c.y_m) for c in vehicle.contacts))
+
+
 def identify(recording, processing: ProcessingConfig, vehicle, coherence=None,
              calibration_speed_mps: float | None = None) -> Identification:
     """Modal and track estimates of ``recording`` with the settings ``processing``.
@@ -87,11 +103,14 @@ def identify(recording, processing: ProcessingConfig, vehicle, coherence=None,
         The vehicle the analyst knows (model updating starts from it; FRF inversion and the
         Gonzalez calibration use it).
     coherence : Coherence, optional
-        Spatial L/R coherence model assumed by the estimators.
+        Spatial L/R coherence model assumed by the estimators (default
+        :func:`assumed_coherence` of ``processing``).
     calibration_speed_mps : float, optional
         Speed of the Gonzalez calibration (default: the run's mean measured speed).
     """
     speed = float(np.mean(recording.speed_mps))
+    if coherence is None:
+        coherence = assumed_coherence(processing, vehicle)
     messages: dict[str, str] = {}
     screen = screen_channels(recording.data, recording.fs_hz)
     names = recording.channel_names
@@ -120,8 +139,12 @@ def identify(recording, processing: ProcessingConfig, vehicle, coherence=None,
     method = processing.oma_method
 
     def run_update():
-        return update_model(spectra, vehicle, speed, c_dof, rail_observation=c_rail,
-                            coherence=coherence, band_hz=band)
+        return update_model(
+            spectra, vehicle, speed, c_dof, rail_observation=c_rail, coherence=coherence,
+            band_hz=(UPDATE_BAND_MIN_HZ, band[1]), mode_band_hz=band,
+            parameterisation=processing.vehicle_parameters,
+            prior_std=processing.prior_scatter or None,
+            input_spectrum=processing.input_spectrum, n_references=processing.n_references)
 
     try:
         if method == "model_update":

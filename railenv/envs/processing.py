@@ -16,6 +16,9 @@ from railenv.errors import RailenvValueError, check_dataclass_keys
 OMA_METHODS = ("model_update", "ssi_cov", "plscf_classic", "plscf_correlated",
                "plscf_lag_offset")
 SPECTRAL_METHODS = ("welch", "correlogram")
+VEHICLE_PARAMETERS = ("group", "element")
+INPUT_SPECTRA = ("spline", "sussman")
+COHERENCE_MODELS = ("bogsjo", "rational", "none")
 TRACK_ESTIMATORS = ("source_fit", "axle_box", "gonzalez", "frf_inversion", "learned")
 
 #: The discrete choices of each setting (the MultiDiscrete action, one entry per field).
@@ -72,6 +75,20 @@ class ProcessingConfig:
         train-estimator``), which needs the sites it was trained on.
     learned_model : str or None
         Folder of a saved learned estimator (band-RMS or PSD model).
+    vehicle_parameters : {"element", "group"}
+        What model updating fits: one factor per mass, inertia, spring and damper (bogies and
+        sides may differ), or one per parameter group.
+    prior_scatter : float
+        Relative std of the analyst's prior on those factors (the MAP fit's σ_p), 0 to 1; 0
+        fits without a prior (advisable with ``"group"`` only).
+    input_spectrum : {"spline", "sussman"}
+        The rail input spectrum model updating fits: shape-free, or a/(f² + f₀²).
+    coherence : {"bogsjo", "rational", "none"}
+        The L/R coherence the estimators assume (Bogsjö with the nominal contact-point
+        distance, the rational model with Ω_s = 0.438 rad/m, or independent rails).
+    n_references : int
+        Reference channels of model updating's cross-spectra (1..64): its cost grows linearly
+        with the channels.
     """
 
     spectral_method: str = "welch"
@@ -84,10 +101,17 @@ class ProcessingConfig:
     decimation: int = 4
     track_estimator: str = "source_fit"
     learned_model: str | None = None
+    vehicle_parameters: str = "element"
+    prior_scatter: float = 0.15
+    input_spectrum: str = "spline"
+    coherence: str = "bogsjo"
+    n_references: int = 4
 
     def __post_init__(self) -> None:
         for name, allowed in (("spectral_method", SPECTRAL_METHODS),
-                              ("oma_method", OMA_METHODS), ("track_estimator", TRACK_ESTIMATORS)):
+                              ("oma_method", OMA_METHODS), ("track_estimator", TRACK_ESTIMATORS),
+                              ("vehicle_parameters", VEHICLE_PARAMETERS),
+                              ("input_spectrum", INPUT_SPECTRA), ("coherence", COHERENCE_MODELS)):
             if getattr(self, name) not in allowed:
                 raise RailenvValueError(
                     f"ProcessingConfig.{name}={getattr(self, name)!r}; allowed: "
@@ -110,6 +134,12 @@ class ProcessingConfig:
             raise RailenvValueError(
                 "ProcessingConfig.track_estimator='learned' needs learned_model (the folder "
                 "written by `railenv train-estimator`)")
+        if not 0 <= self.prior_scatter <= 1:
+            raise RailenvValueError(
+                f"ProcessingConfig.prior_scatter={self.prior_scatter!r}: allowed 0..1")
+        if not (isinstance(self.n_references, int | np.integer) and 1 <= self.n_references <= 64):
+            raise RailenvValueError(
+                f"ProcessingConfig.n_references={self.n_references!r} must be an int in 1..64")
         if not (isinstance(self.decimation, int | np.integer) and 1 <= self.decimation <= 16):
             raise RailenvValueError(
                 f"ProcessingConfig.decimation={self.decimation!r} must be an int in 1..16")

@@ -18,7 +18,9 @@ any :class:`estimators.track.TrackEstimate` and one rule per term:
   (:func:`railenv.standards.en13848.compare` against the true rail). A PSD or a band RMS has no
   phase, so there |H| is the ratio of the band RMS values and no coherence is tested;
 * ``band_rms`` — mean of 1 − min(|RMS_est/RMS_true − 1| / ``band_rms_error_cap``, 1);
-* ``class_correct`` — 1 if the class the estimate gives (``classify``) equals the true one.
+* ``class_correct`` — 1 if the family and class the estimate gives in its best-fitting
+  family (``classify(None)``; nothing of the truth reaches it) equal the true ones
+  (:meth:`railenv.envs.Scenario.true_family_class`).
 
 An estimate for :data:`estimators.track.ALL_RAILS` is compared with the mean of the true rails'
 band RMS values.
@@ -190,12 +192,14 @@ def _band_rms_rows(estimate, scenario, config: ScoreConfig) -> list[dict]:
     return rows
 
 
-def estimated_class(estimate, family: str):
-    """The class ``estimate.classify`` gives in ``family``, or None where it cannot tell."""
+def estimated_family_class(estimate) -> tuple[str, object] | None:
+    """(family, class) the estimate gives in its best-fitting family (``classify(None)``: the
+    estimator is not told the true family), or None where it cannot tell."""
     try:
-        return estimate.classify(family).track_class
+        found = estimate.classify(None)
     except (ValueError, ArithmeticError):
         return None
+    return found.family, found.track_class
 
 
 def track_scores(estimate, scenario, config: ScoreConfig) -> tuple[dict, pd.DataFrame]:
@@ -209,11 +213,13 @@ def track_scores(estimate, scenario, config: ScoreConfig) -> tuple[dict, pd.Data
     rows = _signal_rows(signals, scenario, config) if signals is not None \
         else _band_rms_rows(estimate, scenario, config)
     table = pd.DataFrame(rows, columns=list(TRACK_TABLE_COLUMNS))
-    found = estimated_class(estimate, scenario.config.profile_family)
+    found = estimated_family_class(estimate)
+    truth = scenario.true_family_class()
     terms = {
         "bands_within_tolerance": float(table["pass"].mean()) if len(table) else 0.0,
         "band_rms": band_rms_term(table["rms_est_m"] / table["rms_true_m"], config)
         if len(table) else 0.0,
-        "class_correct": float(found is not None and str(found) == str(scenario.track_class)),
+        "class_correct": float(found is not None and found[0] == truth[0]
+                               and str(found[1]) == str(truth[1])),
     }
     return terms, table

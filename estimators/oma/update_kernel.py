@@ -1,0 +1,238 @@
+"""The model-spectrum kernel of :func:`estimators.oma.update_model`: for log scale factors θ,
+the normalised model entries, the input amplitudes and noise floors that fit them best, and the
+Gauss–Newton quantities Jᵀr and JᵀJ of the fit — without ever forming the Jacobian.
+
+Entries (:class:`estimators.oma.spectral_fit.FitBand`): G_e(f) = S_d(f) P_e(f; θ) + σ²_i [e is
+channel i's auto-spectrum], P = H W Hᴴ normalised by √(Ĝ_ii Ĝ_jj), S_d = Σ_k a_k B_k(f). For
+fixed θ the residual y − A c is linear in c = (a, σ²) >= 0 (non-negative least squares on the
+normal equations). With Kaufman's variable-projection Jacobian J = −w P⊥ D, D = ∂(A c)/∂θ and
+P⊥ the projector off the active columns of A (a real inner product ⟨x, y⟩ = Re Σ x̄ y over
+lines and entries):
+
+    Jᵀr = −w² ⟨D, y − A c⟩,    JᵀJ = w² (⟨D, D⟩ − ⟨A, D⟩ᵀ ⟨A, A⟩⁻¹ ⟨A, D⟩),
+
+where every inner product with a column of A is a sum over lines of the structured columns
+(B_k(f)·P, or a noise floor on one auto-spectrum). A Gaussian prior θ_v ~ N(0, σ_p²) on the
+vehicle factors adds θ_v/σ_p to r and 1/σ_p² to the diagonal of JᵀJ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from estimators.oma.spectral_fit import FitBand
+from estimators.oma.vehicle_response import VehicleResponse
+
+
+def nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """min ‖Ax − y‖ over x ≥ 0 from the normal equations AᵀA = ``gram``, Aᵀy = ``rhs``.
+
+    With the columns scaled to unit norm and AᵀA = L Lᵀ (Cholesky), the problem equals
+    min ‖Lᵀx − L⁻¹Aᵀy‖ over x ≥ 0 up to a constant.
+    """
+    col_scale = np.sqrt(np.clip(np.diag(gram), 1e-300, None))
+    g = gram / np.outer(col_scale, col_scale)
+    g[np.diag_indices_from(g)] += 1e-12
+    lower = np.linalg.cholesky(g)
+    b = scipy.linalg.solve_triangular(lower, rhs / col_scale, lower=True)
+    coef, _ = scipy.optimize.nnls(lower.T, b)
+    return coef / col_scale
+
+
+@dataclass(frozen=True, eq=False)
+class KernelValue:
+    """The fit at one θ.
+
+    Attributes
+    ----------
+    cost : float
+        ‖r‖², data and prior.
+    data_cost : float
+        The data part w²‖y − A c‖².
+    coef : ndarray, shape (n_basis + n_ch,)
+        Input amplitudes a and noise floors σ² (in the band's normalised units).
+    basis : ndarray, shape (n_f, n_basis)
+    gradient, normal : ndarray or None
+        Jᵀr (n_theta,) and JᵀJ (n_theta, n_theta) of the data part, with ``derivatives``.
+    """
+
+    cost: float
+    data_cost: float
+    coef: np.ndarray
+    basis: np.ndarray
+    gradient: np.ndarray | None = None
+    normal: np.ndarray | None = None
+
+
+class SpectrumModel:
+    """Model entries of ``band`` for the fitted vehicle parameters and input-spectrum model
+    ``source`` (see the module docstring)."""
+
+    def __init__(self, band: FitBand, response: VehicleResponse, structure: np.ndarray,
+                 source, n_groups: int, prior_std: float | None) -> None:
+        self.band, self.response, self.structure, self.source = band, response, structure, source
+        self.n_groups = n_groups
+        self.n_vehicle = response.fitted.size
+        self.n_theta = self.n_vehicle + source.n_nonlinear()
+        self.prior_std = prior_std
+        self.noise = 1.0 / band.scale[:, band.auto_entries]  # (n_f, n_ch)
+        refs = list(band.references)
+        self.refs = np.array(refs)
+        ref_index = {r: k for k, r in enumerate(refs)}
+        # entries in the block P[:, :, refs] (flat index row·n_ref + k) or auto-spectra
+        in_block = np.array([int(j) in ref_index for j in band.cols])
+        self._block_entries = np.flatnonzero(in_block)
+        self._block_flat = np.array([int(i) * len(refs) + ref_index[int(j)] for i, j in
+                                     zip(band.rows[in_block], band.cols[in_block], strict=True)],
+                                    dtype=int)
+        self._block_rows = band.rows[in_block]
+        self._block_refs = np.array([ref_index[int(j)] for j in band.cols[in_block]], dtype=int)
+        self._auto_entries = np.flatnonzero(~in_block)
+        self._auto_rows = band.rows[~in_block]
+
+    def scales(self, theta: np.ndarray) -> np.ndarray:
+        s = np.ones(self.n_groups)
+        s[self.response.fitted] = np.exp(theta[:self.n_vehicle])
+        return s
+
+    def _gather(self, block: np.ndarray, autos: np.ndarray) -> np.ndarray:
+        """Normalised entries (..., n_f, n_e) from the reference columns P[..., :, :, refs]
+        (..., n_f, n_ch, n_ref) and the auto-spectra (..., n_f, n_ch)."""
+        out = np.empty((*autos.shape[:-1], self.band.n_entries), complex)
+        flat = block.reshape(*block.shape[:-2], -1)
+        out[..., self._block_entries] = np.take(flat, self._block_flat, axis=-1)
+        out[..., self._auto_entries] = np.take(autos, self._auto_rows, axis=-1)
+        return out / self.band.scale
+
+    def shape_entries(self, theta: np.ndarray, derivatives: bool):
+        """P (n_f, n_e), and ∂P/∂θ_vehicle (n_v, n_f, n_e) with ``derivatives``.
+
+        With W Hermitian, (H W Hᴴ)_ii = Σ_c H_ic conj((H W)_ic), and the reference columns
+        need W H_refᴴ only. The derivatives use the rank-one factors of ∂H (left ⊗ right per
+        factor column r): ∂(H W H_refᴴ)_ik = left_ir u_rk + v_ri conj(left_{ref k, r}) with
+        u = right W H_refᴴ, v = conj(right) (H W)ᵀ, and ∂P_ii = 2 Re(left_ir conj(v_ri))."""
+        h, dh = self.response.transfer(self.scales(theta), derivatives)
+        hw = h @ self.structure
+        w_href = self.structure @ np.conj(np.swapaxes(h[:, self.refs], 1, 2))  # (n_f, n_c, R)
+        p = self._gather(h @ w_href, np.sum(h * np.conj(hw), axis=2).real + 0j)
+        if not derivatives:
+            return p, None
+        left = np.moveaxis(dh.left, 2, 0)  # (n_cols, n_f, n_ch)
+        u = np.moveaxis(dh.right @ w_href, 1, 0)  # (n_cols, n_f, n_ref)
+        v = np.moveaxis(np.conj(dh.right) @ np.swapaxes(hw, 1, 2), 1, 0)  # (n_cols, n_f, n_ch)
+        rows, k = self._block_rows, self._block_refs
+        entries = np.empty((left.shape[0], left.shape[1], self.band.n_entries), complex)
+        entries[..., self._block_entries] = (
+            np.take(left, rows, axis=2) * np.take(u, k, axis=2)
+            + np.take(v, rows, axis=2) * np.conj(np.take(left, self.refs[k], axis=2)))
+        entries[..., self._auto_entries] = 2.0 * (np.take(left, self._auto_rows, axis=2)
+                                                   * np.conj(np.take(v, self._auto_rows,
+                                                                     axis=2))).real
+        dp = dh.per_parameter(entries / self.band.scale)
+        for j, values in dh.dense.items():  # rail parts: the dense route
+            block = values @ w_href + hw @ np.conj(np.swapaxes(values[:, self.refs], 1, 2))
+            dp[j] = dp[j] + self._gather(block, 2.0 * np.sum(values * np.conj(hw), axis=2).real
+                                         + 0j)
+        return p, dp
+
+    def _gram(self, basis: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """⟨A, A⟩ and ⟨A, y⟩ of the linear columns (input basis, then noise floors)."""
+        b, noise = self.band, self.noise
+        power = np.sum(np.abs(p) ** 2, axis=1)
+        p_auto = p[:, b.auto_entries].real
+        n_b, n_ch = basis.shape[1], b.n_channels
+        gram = np.zeros((n_b + n_ch, n_b + n_ch))
+        gram[:n_b, :n_b] = basis.T @ (power[:, None] * basis)
+        gram[:n_b, n_b:] = basis.T @ (p_auto * noise)
+        gram[n_b:, :n_b] = gram[:n_b, n_b:].T
+        gram[n_b:, n_b:] = np.diag(np.sum(noise**2, axis=0))
+        rhs = np.concatenate([basis.T @ np.sum((np.conj(p) * b.target).real, axis=1),
+                              np.sum(b.target[:, b.auto_entries].real * noise, axis=0)])
+        return gram, rhs
+
+    def model_entries(self, basis: np.ndarray, coef: np.ndarray, p: np.ndarray) -> np.ndarray:
+        n_b = basis.shape[1]
+        model = (basis @ coef[:n_b])[:, None] * p
+        model[:, self.band.auto_entries] += coef[n_b:][None, :] * self.noise
+        return model
+
+    def evaluate(self, theta: np.ndarray, derivatives: bool = False) -> KernelValue:
+        b = self.band
+        n_v = self.n_vehicle
+        p, dp = self.shape_entries(theta, derivatives)
+        phi = theta[n_v:]
+        basis = self.source.basis(b.f_hz, phi)
+        gram, rhs = self._gram(basis, p)
+        coef = nnls_normal(gram, rhs)
+        error = b.target - self.model_entries(basis, coef, p)
+        data_cost = b.weight**2 * float(np.sum(np.abs(error) ** 2))
+        prior_cost = float(np.sum((theta[:n_v] / self.prior_std) ** 2)) if self.prior_std \
+            else 0.0
+        if not derivatives:
+            return KernelValue(data_cost + prior_cost, data_cost, coef, basis)
+        n_b = basis.shape[1]
+        d = [(basis @ coef[:n_b])[None, :, None] * dp]  # ∂(A c)/∂θ_v
+        if phi.size:
+            d_basis = self.source.basis_derivative(b.f_hz, phi)  # (n_phi, n_f, n_b)
+            d.append((d_basis @ coef[:n_b])[:, :, None] * p[None])
+        d = np.concatenate(d)  # (n_theta, n_f, n_e)
+        flat = d.reshape(d.shape[0], -1)
+        inner_dd = (np.conj(flat) @ flat.T).real
+        gradient = -b.weight**2 * (np.conj(flat) @ error.ravel()).real
+        # ⟨A_k, D_j⟩ of the active linear columns
+        x = np.einsum("fe,jfe->jf", np.conj(p), d).real  # (n_theta, n_f)
+        a_d = np.concatenate([basis.T @ x.T,
+                              np.einsum("fi,jfi->ij", self.noise, d[:, :, b.auto_entries].real)])
+        active = coef > 0
+        normal = inner_dd
+        if active.any():
+            a_d = a_d[active]
+            normal = inner_dd - a_d.T @ np.linalg.solve(gram[np.ix_(active, active)], a_d)
+        normal = b.weight**2 * normal
+        if self.prior_std:
+            gradient = gradient.copy()
+            gradient[:n_v] += theta[:n_v] / self.prior_std**2
+        return KernelValue(data_cost + prior_cost, data_cost, coef, basis, gradient, normal)
+
+    def prior_normal(self) -> np.ndarray:
+        """JᵀJ of the prior rows (diagonal 1/σ_p² on the vehicle factors)."""
+        normal = np.zeros((self.n_theta, self.n_theta))
+        if self.prior_std:
+            normal[np.arange(self.n_vehicle), np.arange(self.n_vehicle)] = 1 / self.prior_std**2
+        return normal
+
+
+def levenberg_marquardt(kernel: SpectrumModel, theta0: np.ndarray, lower: np.ndarray,
+                        upper: np.ndarray, *, max_evaluations: int = 40,
+                        ftol: float = 1e-8) -> tuple[np.ndarray, KernelValue, int, str]:
+    """Minimise ``kernel``'s cost within [lower, upper] by Levenberg–Marquardt on the normal
+    equations (steps clipped to the bounds; Marquardt's diagonal scaling). Returns (θ, value
+    with derivatives at θ, evaluations, why it stopped)."""
+    theta = np.clip(np.asarray(theta0, dtype=float), lower, upper)
+    value = kernel.evaluate(theta, derivatives=True)
+    n_eval, damping = 1, 1e-3
+    prior = kernel.prior_normal()
+    while n_eval < max_evaluations:
+        normal = value.normal + prior
+        scale = np.maximum(np.diag(normal), 1e-12 * max(np.diag(normal).max(), 1e-300))
+        step = np.linalg.solve(normal + damping * np.diag(scale), -value.gradient)
+        trial_theta = np.clip(theta + step, lower, upper)
+        if np.allclose(trial_theta, theta, rtol=0, atol=1e-10):
+            return theta, value, n_eval, "step below tolerance"
+        trial = kernel.evaluate(trial_theta, derivatives=True)
+        n_eval += 1
+        if trial.cost < value.cost:
+            improvement = (value.cost - trial.cost) / max(value.cost, 1e-300)
+            theta, value = trial_theta, trial
+            damping = max(damping / 3.0, 1e-9)
+            if improvement < ftol:
+                return theta, value, n_eval, "relative cost change below tolerance"
+        else:
+            damping *= 4.0
+            if damping > 1e8:
+                return theta, value, n_eval, "no descent step found"
+    return theta, value, n_eval, "evaluation budget used"
