@@ -64,6 +64,10 @@ MAX_SCALE = 5.0
 #: A parameter (or a mode's frequency) is observed when the data shrink its prior std below
 #: this fraction.
 OBSERVED_FRACTION = 0.5
+#: Running-mean width [lines] of the auto-spectra that normalise the residual: with the raw
+#: ones the 300 s, 17-DOF fits were biased by up to −1.5 % on the bogie modes (weights that
+#: follow each line's estimation error); 9 lines halved it (2400 s records remove it).
+SMOOTHING_LINES = 9
 #: Log step of the finite-difference modal sensitivities.
 _FD_STEP = 1e-4
 
@@ -138,7 +142,8 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
                  input_spectrum="sussman", coherence=None,
                  band_hz: tuple[float, float] = (0.3, 12.0),
                  mode_band_hz: tuple[float, float] | None = None, references=None,
-                 n_references: int | None = None, quantity: str = "acceleration",
+                 n_references: int | None = None, smoothing_lines: int = SMOOTHING_LINES,
+                 quantity: str = "acceleration",
                  max_relative_std: float = 0.05, max_nfev: int = 40) -> ModelUpdate:
     """Update the parameters of the nominal ``vehicle`` against measured spectra; return its
     modes and the fitted input spectrum.
@@ -173,6 +178,9 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     references, n_references :
         Reference channels of the cross-spectra (default: every channel, the whole upper
         triangle, unless ``n_references`` asks for that many chosen from the data).
+    smoothing_lines : int
+        Lines of the running mean of the auto-spectra that normalise the residual
+        (:func:`estimators.oma.spectral_fit.prepare_band`).
     quantity : {"displacement", "acceleration"}
     max_relative_std : float
         Modes with a larger propagated relative frequency std are not reported.
@@ -200,7 +208,8 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     if not fit_groups:
         raise EstimatorValueError("fit_groups is empty; give at least one group to fit")
     fitted = [split.groups.index(g) for g in fit_groups]
-    band = prepare_band(spectra, band_hz, references=references, n_references=n_references)
+    band = prepare_band(spectra, band_hz, references=references, n_references=n_references,
+                        smoothing_lines=smoothing_lines)
     c = check_observation(observation, band.n_channels, vehicle)
     e = np.zeros((band.n_channels, vehicle.n_contacts)) if rail_observation is None else \
         np.asarray(rail_observation, dtype=float)

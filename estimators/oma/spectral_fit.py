@@ -110,7 +110,7 @@ def select_references(psd: np.ndarray, n_references: int) -> tuple[int, ...]:
 def prepare_band(spectra: SpectralMatrix, band_hz: tuple[float, float], *,
                  references: Sequence[int] | None = None,
                  n_references: int | None = DEFAULT_N_REFERENCES,
-                 divide_by: np.ndarray | None = None) -> FitBand:
+                 divide_by: np.ndarray | None = None, smoothing_lines: int = 1) -> FitBand:
     """The lines of ``spectra`` in ``band_hz`` and the entries a structured fit matches.
 
     Parameters
@@ -123,6 +123,10 @@ def prepare_band(spectra: SpectralMatrix, band_hz: tuple[float, float], *,
         (None: every channel, the whole upper triangle).
     divide_by : ndarray, shape (n_f_all,), optional
         A per-line factor the PSD is divided by first (e.g. ω⁴ to fit displacements).
+    smoothing_lines : int
+        Normalise by auto-spectra smoothed over this many lines (a running mean): weights
+        that follow each line's own estimation error bias the fit (an estimate high by chance
+        weighs less), smoothed ones much less. 1: the raw auto-spectra.
     """
     lo, hi = (float(v) for v in band_hz)
     f_all = spectra.f_hz
@@ -154,8 +158,17 @@ def prepare_band(spectra: SpectralMatrix, band_hz: tuple[float, float], *,
              for i in range(n_ch) for j in range(i, n_ch) if i == j or is_ref[i] or is_ref[j]]
     rows = np.array([p[0] for p in pairs])
     cols = np.array([p[1] for p in pairs])
-    scale = np.sqrt(auto[:, rows] * auto[:, cols])
+    smooth = _smoothed(auto, smoothing_lines) if smoothing_lines > 1 else auto
+    scale = np.sqrt(smooth[:, rows] * smooth[:, cols])
     auto_entries = np.array([pairs.index((i, i)) for i in range(n_ch)])
     weight = float(np.sqrt(spectra.n_averages)) if spectra.n_averages > 0 else 1.0
     return FitBand(f_all[keep], psd, rows, cols, references, scale,
                    psd[:, rows, cols] / scale, auto_entries, weight)
+
+
+def _smoothed(auto: np.ndarray, n_lines: int) -> np.ndarray:
+    """Running mean over ``n_lines`` lines (axis 0), shrinking the window at the ends."""
+    kernel = np.ones(int(n_lines))
+    total = np.apply_along_axis(lambda x: np.convolve(x, kernel, mode="same"), 0, auto)
+    count = np.convolve(np.ones(auto.shape[0]), kernel, mode="same")
+    return total / count[:, None]

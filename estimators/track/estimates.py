@@ -77,17 +77,26 @@ class RailSignals:
     origin_x_m: float
 
 
+#: Space step the band filters of the PSD-based band RMS are designed on [m] (the step the
+#: true profiles are filtered on, :data:`railenv.envs.scenario.TRACK_DX_M`).
+BAND_FILTER_DX_M = 0.25
+
+
 def band_rms_from_psd(n_cycles_per_m: np.ndarray, psd_spatial: np.ndarray, band: str) -> float:
-    """√(∫ G(n) dn) over an EN 13848 longitudinal-level band [m] (trapezoidal rule over the
-    finite lines inside the band; NaN when fewer than two lines fall in it)."""
-    from railenv.standards.en13848 import band_edges
+    """The RMS [m] the EN 13848 band filter leaves of a profile with this PSD:
+    √(∫ G(n) |H_band(n)|⁴ dn) (:func:`railenv.standards.en13848.band_power_gain`, trapezoidal
+    rule over the finite lines; NaN when fewer than two of them fall inside the band), so
+    that it compares with the band-filtered RMS of a profile in space."""
+    from railenv.standards.en13848 import band_edges, band_power_gain
 
     lam_min, lam_max = band_edges(band)
     n, g = np.asarray(n_cycles_per_m), np.asarray(psd_spatial)
-    keep = (n >= 1 / lam_max) & (n <= 1 / lam_min) & np.isfinite(g)
-    if keep.sum() < 2:
+    finite = np.isfinite(g) & (n > 0)
+    if np.sum(finite & (n >= 1 / lam_max) & (n <= 1 / lam_min)) < 2:
         return np.nan
-    return float(np.sqrt(max(np.trapezoid(np.clip(g[keep], 0, None), n[keep]), 0.0)))
+    n, g = n[finite], np.clip(g[finite], 0, None)
+    weighted = g * band_power_gain(n, band, BAND_FILTER_DX_M)
+    return float(np.sqrt(max(np.trapezoid(weighted, n), 0.0)))
 
 
 def classify_psd(n_cycles_per_m: np.ndarray, psd_spatial: np.ndarray, family: str | None,

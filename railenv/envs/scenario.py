@@ -147,10 +147,10 @@ class ScenarioConfig:
     speed_profile : {"constant", "ramp"}
         ``ramp`` accelerates linearly by ``ramp_fraction`` of the drawn speed over the run.
     ramp_fraction : float
-    profile_family : {"sussman", "iso8608", "fra", "german", "mixed"} or TrackSpectrum
-        The track's spectrum family; ``"mixed"`` draws one of the four per scenario; a
-        spectrum object (e.g. a :class:`railenv.track.TabulatedSpectrum` of a measured line)
-        is used as it is.
+    profile_family : {"sussman", "iso8608", "fra", "german", "mixed"}, tuple or TrackSpectrum
+        The track's spectrum family; ``"mixed"`` draws one of the four per scenario (a tuple
+        of names draws among those); a spectrum object (e.g. a
+        :class:`railenv.track.TabulatedSpectrum` of a measured line) is used as it is.
     profile_classes : tuple, dict or None
         Classes drawn uniformly (default: Sussman/ISO A–C, FRA 4–6, German low and high);
         for ``"mixed"`` a dict family -> classes.
@@ -204,8 +204,10 @@ class ScenarioConfig:
                 f"body_com_offset_m={self.body_com_offset_m!r} must be in [0, 1] m")
         family, classes = track_families.resolve(self.profile_family, self.profile_classes)
         object.__setattr__(self, "_classes_by_family", classes)
-        if isinstance(family, str) and family != track_families.MIXED:
-            classes = classes[family]
+        if isinstance(family, list):
+            object.__setattr__(self, "profile_family", tuple(family))
+        if len(classes) == 1 and isinstance(family, str):
+            classes = next(iter(classes.values()))
         object.__setattr__(self, "profile_classes", classes or None)
         check_choice("coherence", self.coherence, COHERENCE_MODELS)
         if not 10 <= float(self.duration_s) <= 3600:
@@ -266,7 +268,7 @@ class ScenarioConfig:
         by_family = self._classes_by_family
         if not by_family:
             return (track_families.USER_FAMILY,)
-        if len(by_family) == 1 and self.profile_family != track_families.MIXED:
+        if len(by_family) == 1 and isinstance(self.profile_family, str):
             return tuple(str(c) for c in next(iter(by_family.values())))
         return tuple(f"{f}:{c}" for f, classes in by_family.items() for c in classes)
 

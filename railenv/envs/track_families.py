@@ -15,7 +15,8 @@ from railenv.errors import RailenvTypeError, RailenvValueError, check_choice
 from railenv.track import FRA, ISO8608, GermanTrack, Sussman, TrackSpectrum, classify
 
 TRACK_FAMILIES = ("sussman", "iso8608", "fra", "german")
-#: ``profile_family="mixed"`` draws the family per scenario, uniformly among TRACK_FAMILIES.
+#: ``profile_family="mixed"`` draws the family per scenario, uniformly among TRACK_FAMILIES (a
+#: tuple of family names draws among those).
 MIXED = "mixed"
 PROFILE_FAMILIES = (*TRACK_FAMILIES, MIXED)
 #: Classes drawn by default: Sussman/ISO A–C, FRA 4–6 (the better US classes), German both.
@@ -44,30 +45,40 @@ def resolve(family, classes) -> tuple[object, dict]:
     """Validate ``profile_family`` and ``profile_classes``; returns the family (a name or the
     spectrum object) and the classes drawn per family (``{}`` for a spectrum object).
 
-    ``classes``: None (the defaults), a tuple for a single family, or for ``"mixed"`` a dict
-    family -> tuple (families not named keep their defaults).
+    ``family``: a name of :data:`PROFILE_FAMILIES`, a tuple of family names (a mix of those)
+    or a spectrum object. ``classes``: None (the defaults), a tuple for a single family, or for
+    a mix a dict family -> tuple (families not named keep their defaults).
     """
     if isinstance(family, TrackSpectrum):
         if classes:
             raise RailenvValueError(
                 "profile_classes applies to named families; a spectrum object is its own truth")
         return family, {}
-    if not isinstance(family, str):
+    if isinstance(family, tuple | list):
+        for f in family:
+            check_choice("profile_family entry", f, TRACK_FAMILIES)
+        if len(set(family)) != len(family) or not family:
+            raise RailenvValueError(
+                f"profile_family={family!r} must name distinct families of {TRACK_FAMILIES}")
+        families = tuple(family)
+    elif not isinstance(family, str):
         raise RailenvTypeError(
-            f"profile_family must be one of {PROFILE_FAMILIES} or a railenv.track spectrum "
-            f"object, got {type(family).__name__}")
-    check_choice("profile_family", family, PROFILE_FAMILIES)
-    families = TRACK_FAMILIES if family == MIXED else (family,)
+            f"profile_family must be one of {PROFILE_FAMILIES}, a tuple of families or a "
+            f"railenv.track spectrum object, got {type(family).__name__}")
+    else:
+        check_choice("profile_family", family, PROFILE_FAMILIES)
+        families = TRACK_FAMILIES if family == MIXED else (family,)
+    mixed = len(families) > 1 or family == MIXED
     if classes is None:
         table = {f: DEFAULT_CLASSES[f] for f in families}
-    elif family == MIXED:
+    elif mixed:
         if not isinstance(classes, dict):
             raise RailenvValueError(
-                "profile_classes for profile_family='mixed' must be a dict family -> classes")
-        unknown = [f for f in classes if f not in TRACK_FAMILIES]
+                "profile_classes for a mix of families must be a dict family -> classes")
+        unknown = [f for f in classes if f not in families]
         if unknown:
             raise RailenvValueError(
-                f"profile_classes names unknown families {unknown}; allowed {TRACK_FAMILIES}")
+                f"profile_classes names families {unknown} not in the mix {families}")
         table = {f: tuple(classes.get(f, DEFAULT_CLASSES[f])) for f in families}
     else:
         table = {family: tuple(classes)}
@@ -89,8 +100,11 @@ def draw(family, classes: dict, rng: np.random.Generator) -> tuple[str, object, 
     nothing."""
     if isinstance(family, TrackSpectrum):
         return USER_FAMILY, None, family
-    if family == MIXED:
-        family = TRACK_FAMILIES[int(rng.integers(len(TRACK_FAMILIES)))]
+    if len(classes) > 1 or family == MIXED:
+        families = tuple(classes)
+        family = families[int(rng.integers(len(families)))]
+    elif not isinstance(family, str):
+        family = next(iter(classes))
     options = classes[family]
     track_class = options[int(rng.integers(len(options)))]
     return family, track_class, spectrum_of(family, track_class)

@@ -82,6 +82,22 @@ def band_filter(signal: object, dx_m: float, band: str,
     return scipy.signal.sosfiltfilt(_band_sos(dx_m, band, component, order), x)
 
 
+def band_power_gain(n_cycles_per_m: object, band: str, dx_m: float = 0.25,
+                    component: str = "longitudinal_level", *, order: int = 4) -> np.ndarray:
+    """|H(n)|⁴, the power gain of :func:`band_filter` (the forward-backward Butterworth has
+    |H|² per pass) at spatial frequencies n [cycles/m], 0 at or above the Nyquist of ``dx_m``.
+    ∫ G(n) |H(n)|⁴ dn is the variance the band filter leaves of a profile with PSD G, the
+    band RMS a PSD estimate should be compared with."""
+    n = np.asarray(n_cycles_per_m, dtype=float)
+    sos = _band_sos(dx_m, band, component, order)
+    nyquist = 0.5 / dx_m
+    inside = (n > 0) & (n < nyquist)
+    gain = np.zeros_like(n)
+    _, h = scipy.signal.sosfreqz(sos, worN=n[inside], fs=1.0 / dx_m)
+    gain[inside] = np.abs(h) ** 4
+    return gain
+
+
 def _band_sos(dx_m: float, band: str, component: str, order: int = 4) -> np.ndarray:
     dx = check_positive("dx_m", dx_m)
     lam_min, lam_max = band_edges(band, component)
