@@ -152,6 +152,13 @@ def _cmd_evaluate_estimator(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robustness(args) -> int:
+    from experiments.robustness import robustness_command
+
+    robustness_command(args)
+    return 0
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -224,6 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
                          help="record length [s] (default 120)")
     trainer.add_argument("--scatter", type=float, default=0.0,
                          help="parameter scatter of the training vehicles (default 0)")
+    trainer.add_argument("--families", default="mixed",
+                         help="training track families: mixed (default), one, or a "
+                              "comma-separated mix, e.g. sussman,iso8608,fra")
     trainer.add_argument("--epochs", type=_positive_int, default=400)
     trainer.add_argument("--device", default="cpu")
     trainer.add_argument("--workers", type=_positive_int, default=1)
@@ -236,11 +246,32 @@ def build_parser() -> argparse.ArgumentParser:
     evaluator.add_argument("--speed", default="28,33", help="held-out speed range [m/s]")
     evaluator.add_argument("--scatter", type=float, default=0.1,
                            help="parameter scatter of the held-out vehicles (default 0.1)")
+    evaluator.add_argument("--families", default=None,
+                           help="held-out track families (default: the training ones), "
+                                "e.g. german")
     evaluator.add_argument("--classes", default=None,
                            help="held-out classes, comma-separated (default: the training "
                                 "classes)")
     evaluator.set_defaults(func=_cmd_evaluate_estimator)
+    robust = sub.add_parser("robustness", parents=[common],
+                            help="scores on truths inside and outside the estimators' model")
+    robust.add_argument("--vehicle", default="17dof", choices=("6dof", "10dof", "17dof"))
+    robust.add_argument("--layouts", default="poor,augmented,full",
+                        help="comma-separated presets (default poor,augmented,full)")
+    robust.add_argument("--truths", default=",".join(_robustness_truths()),
+                        help="comma-separated truths (default all)")
+    robust.add_argument("--scenarios", type=_positive_int, default=20,
+                        help="scenarios per truth (default 20)")
+    robust.add_argument("--snr", type=float, default=20.0, help="sensor SNR [dB] (default 20)")
+    robust.add_argument("--workers", type=_positive_int, default=1)
+    robust.set_defaults(func=_cmd_robustness)
     return parser
+
+
+def _robustness_truths() -> tuple[str, ...]:
+    from experiments.robustness import TRUTHS
+
+    return tuple(TRUTHS)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -58,7 +58,7 @@ def _figures(folder, scenario, layouts: dict, processing: ProcessingConfig) -> l
                                                    for k, v in estimates.items()},
                                 folder / "track_psd.png", class_lines=classes,
                                 title=f"track PSD, scenario {scenario.seed} "
-                                      f"(Sussman {scenario.track_class})"))
+                                      f"({scenario.track_family} {scenario.track_class})"))
     paths.append(plot_en13848_bands({k: e.track_table for k, e in evaluations.items()},
                                     folder / "en13848_bands.png"))
     return paths
@@ -89,10 +89,13 @@ def run_demo(args) -> None:
     figures = _figures(folder, realise(config, seeds[0]), layouts, processing)
     elapsed = time.perf_counter() - start
     md = ["# railenv demo", "",
-          f"17-DOF vehicle (Table 3.7), {len(seeds)} scenarios (seed {args.seed}): true vehicle "
-          f"scattered 15 % per parameter group, Sussman A-C at 20-30 m/s, 300 s at 200 Hz, "
-          f"SNR 20 dB, 5 % dropout and spike faults per site. Identification: grey-box model "
-          f"updating; track: fitted source spectrum. Score: `railenv/envs/scoring.py`.", "",
+          f"17-DOF vehicle (Table 3.7), {len(seeds)} scenarios (seed {args.seed}) of the env "
+          f"default: every mass, inertia, spring and damper of the true vehicle scattered by "
+          f"its own 15 %, the car body's centre of mass 5 cm off, a track family drawn per "
+          f"scenario (Sussman, ISO 8608, FRA, German) at 20-30 m/s, 300 s at 200 Hz, SNR "
+          f"20 dB, 5 % dropout and spike faults per site. Identification: model updating per "
+          f"element with a prior and a shape-free input spectrum; track: that spectrum. "
+          f"Score: `railenv/envs/scoring.py`.", "",
           f"Optimised layout: Optuna TPE over {search.n_evaluations} layouts of "
           f"{N_SENSORS} sensors: {', '.join(optimised.sites)}. It was searched on these same "
           f"scenarios, so its scores are in-sample (`railenv compare` with another --seed "

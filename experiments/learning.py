@@ -32,6 +32,14 @@ def _range(text: str) -> list[float]:
     return [lo, hi]
 
 
+def _families(text: str | None):
+    """``--families``: ``mixed``, one family, or a comma-separated mix (JSON-friendly)."""
+    if not text or text == "mixed":
+        return "mixed"
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    return names[0] if len(names) == 1 else names
+
+
 def train_command(args) -> None:
     from estimators.learned.dataset import DatasetSpec
     from estimators.learned.models import TrainConfig, train
@@ -45,7 +53,7 @@ def train_command(args) -> None:
     scenario = {"vehicle": args.vehicle, **ENV_SCENARIO_DEFAULTS,
                 "fault_probabilities": {}, "parameter_scatter": args.scatter,
                 "speed_mps": _range(args.speed), "duration_s": args.duration,
-                "snr_db": [20.0, 20.0]}
+                "snr_db": [20.0, 20.0], "profile_family": _families(args.families)}
     spec = DatasetSpec(scenario, sites, tuple(scenario_seeds(args.seed, args.samples)))
     bar = tqdm(total=args.samples, desc="dataset", disable=args.quiet, unit="scenario")
     start = time.perf_counter()
@@ -119,6 +127,9 @@ def evaluate_command(args) -> None:
     spec = estimator.spec
     scenario_values = dict(spec.scenario)
     scenario_values.update({"speed_mps": _range(args.speed), "parameter_scatter": args.scatter})
+    if args.families:
+        scenario_values["profile_family"] = _families(args.families)
+        scenario_values.pop("profile_classes", None)
     if args.classes:
         scenario_values["profile_classes"] = tuple(args.classes.split(","))
     from railenv.envs import ScenarioConfig
@@ -164,7 +175,8 @@ def evaluate_command(args) -> None:
             f"Model {Path(args.model).resolve()} ({estimator.config.target}, layout "
             f"{', '.join(spec.sites)}), trained at {spec.scenario['speed_mps']} m/s; "
             f"{args.scenarios} held-out scenarios at {args.speed} m/s, parameter scatter "
-            f"{args.scatter:g}. Gonzalez is calibrated at {train_speed:g} m/s (one speed).", "",
+            f"{args.scatter:g}, track families {config.profile_family}. Gonzalez is "
+            f"calibrated at {train_speed:g} m/s (one speed).", "",
             "Mean relative band-RMS error per estimator and band:", "",
             markdown_table(wide), "", "![errors](held_out_errors.png)"]
     (folder / "summary.md").write_text("\n".join(text) + "\n", encoding="utf-8")

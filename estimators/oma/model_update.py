@@ -50,7 +50,7 @@ from estimators.metrics import observable_basis, repeated_groups
 from estimators.oma.input_spectrum import input_model
 from estimators.oma.selection import ModalEstimate
 from estimators.oma.spectral_fit import prepare_band
-from estimators.oma.update_kernel import SpectrumModel, levenberg_marquardt
+from estimators.oma.update_kernel import FittedParameters, SpectrumModel, levenberg_marquardt
 from estimators.oma.vehicle_response import VehicleResponse
 from estimators.spectra import SpectralMatrix
 from railenv.errors import check_choice
@@ -61,6 +61,10 @@ from railenv.vehicles.parameter_groups import PARAMETER_KINDS, group_matrices, k
 DEFAULT_FIXED = ("body_mass", "wheel_mass", "contact_stiffness")
 #: The fit keeps every parameter within a factor MAX_SCALE of its nominal value.
 MAX_SCALE = 5.0
+#: ... and the car body's centre of mass within MAX_OFFSET_M of the nominal one [m].
+MAX_OFFSET_M = 0.5
+#: Default prior std of the car body's centre-of-mass offset [m] (with a prior).
+OFFSET_PRIOR_M = 0.1
 #: A parameter (or a mode's frequency) is observed when the data shrink its prior std below
 #: this fraction.
 OBSERVED_FRACTION = 0.5
@@ -127,18 +131,22 @@ class ModelUpdate:
 
 def default_fit_sets(vehicle, parameterisation: str) -> list[str]:
     """Every parameter set except those of :data:`DEFAULT_FIXED` groups (the gauge); per
-    element, only the car body's *mass* is held for the gauge, and its inertias are fitted
-    (a car body's pitch inertia is as uncertain as anything else)."""
-    names = group_matrices(vehicle, parameterisation).groups
+    element, only the car body's *mass* is held for the gauge, and its inertias and its
+    centre-of-mass offset are fitted (a car body's pitch inertia and load distribution are as
+    uncertain as anything else)."""
+    split = group_matrices(vehicle, parameterisation)
     if parameterisation == "group":
-        return [g for g in names if g not in DEFAULT_FIXED]
-    return [k for k in names if key_group(vehicle, k) not in DEFAULT_FIXED
-            or (key_group(vehicle, k) == "body_mass" and not k.endswith(".mass_kg"))]
+        return [g for g in split.groups if g not in DEFAULT_FIXED]
+    offsets = [g for g, add in zip(split.groups, split.additive, strict=True) if add]
+    return [k for k in split.groups if k not in offsets and (
+        key_group(vehicle, k) not in DEFAULT_FIXED
+        or (key_group(vehicle, k) == "body_mass" and not k.endswith(".mass_kg")))] + offsets
 
 
 def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation: np.ndarray,
                  *, rail_observation: np.ndarray | None = None, parameterisation: str = "group",
                  fit_groups=None, prior_std: float | None = None,
+                 offset_prior_m: float = OFFSET_PRIOR_M,
                  input_spectrum="sussman", coherence=None,
                  band_hz: tuple[float, float] = (0.3, 12.0),
                  mode_band_hz: tuple[float, float] | None = None, references=None,
@@ -167,6 +175,8 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
         :func:`default_fit_sets`).
     prior_std : float, optional
         σ_p of the Gaussian prior on the log factors (e.g. 0.15); None: no prior.
+    offset_prior_m : float
+        Prior std [m] of the car body's centre-of-mass offset (``"element"`` fits it).
     input_spectrum : {"sussman", "spline"} or an input model
         The rail input spectrum's model (:mod:`estimators.oma.input_spectrum`).
     coherence : callable n -> Γ, optional
@@ -207,7 +217,13 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
             f"{vehicle.name!r} (it has {split.groups})")
     if not fit_groups:
         raise EstimatorValueError("fit_groups is empty; give at least one group to fit")
-    fitted = [split.groups.index(g) for g in fit_groups]
+    fitted = np.array([split.groups.index(g) for g in fit_groups], dtype=int)
+    additive = split.nominal[fitted] == 0.0
+    parameters = FittedParameters(
+        split.nominal, fitted, additive,
+        None if prior_std is None else np.where(additive, offset_prior_m, prior_std),
+        np.where(additive, -MAX_OFFSET_M, -np.log(MAX_SCALE)),
+        np.where(additive, MAX_OFFSET_M, np.log(MAX_SCALE)))
     band = prepare_band(spectra, band_hz, references=references, n_references=n_references,
                         smoothing_lines=smoothing_lines)
     c = check_observation(observation, band.n_channels, vehicle)
@@ -216,31 +232,31 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     f = band.f_hz
     source = input_model(input_spectrum)
     kernel = SpectrumModel(band, VehicleResponse(split, fitted, c, e, f, quantity),
-                           input_structure(vehicle, coherence, speed_mps, f), source,
-                           len(split.groups), prior_std)
+                           input_structure(vehicle, coherence, speed_mps, f), source, parameters)
     n_v = len(fitted)
     phi_lo, phi_hi = source.bounds(speed_mps)
     theta0 = np.concatenate([np.zeros(n_v), source.start(speed_mps)])
-    lower = np.concatenate([np.full(n_v, -np.log(MAX_SCALE)), phi_lo])
-    upper = np.concatenate([np.full(n_v, np.log(MAX_SCALE)), phi_hi])
+    lower = np.concatenate([parameters.lower, phi_lo])
+    upper = np.concatenate([parameters.upper, phi_hi])
     start_cost = kernel.evaluate(theta0).cost
     theta, value, n_eval, stop = levenberg_marquardt(kernel, theta0, lower, upper,
                                                      max_evaluations=max_nfev)
     coef, basis = value.coef, value.basis
     n_data = band.n_entries * f.size * 2
-    cov, theta_std = _posterior(value.normal, value.data_cost, n_data, coef.size, n_v,
-                                prior_std)
+    cov, theta_std = _posterior(value.normal, value.data_cost, n_data, coef.size,
+                                parameters.prior_std)
     scales_fit = kernel.scales(theta)
-    unobserved = tuple(g for j, g in enumerate(fit_groups)
-                       if prior_std and theta_std[j] > OBSERVED_FRACTION * prior_std)
+    unobserved = () if prior_std is None else tuple(
+        g for j, g in enumerate(fit_groups)
+        if theta_std[j] > OBSERVED_FRACTION * parameters.prior_std[j])
     modal = _modes_with_uncertainty(
-        split, scales_fit, fitted, cov[:n_v, :n_v], vehicle, c, mode_band_hz or band_hz,
-        max_relative_std, prior_std)
+        split, scales_fit, parameters, cov[:n_v, :n_v], vehicle, c, mode_band_hz or band_hz,
+        max_relative_std)
     n_b = basis.shape[1]
     sussman = source.name == "sussman"
     return ModelUpdate(
         modal, {g: float(scales_fit[i]) for i, g in enumerate(split.groups)},
-        {g: float(scales_fit[split.groups.index(g)] * theta_std[j])
+        {g: float(parameters.chain(theta[:n_v])[j] * theta_std[j])
          for j, g in enumerate(fit_groups)},
         unobserved, f.copy(), basis @ coef[:n_b], source.name,
         float(np.exp(theta[n_v])) if sussman else np.nan,
@@ -251,14 +267,15 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
 
 
 def _posterior(normal_data: np.ndarray, data_cost: float, n_data: int, n_linear: int,
-               n_vehicle: int, prior_std: float | None) -> tuple[np.ndarray, np.ndarray]:
-    """(covariance of θ, std of θ): (J_dᵀJ_d/σ̂² + I/σ_p²)⁻¹ with σ̂² the data residual
+               prior_std: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(covariance of θ, std of θ): (J_dᵀJ_d/σ̂² + diag(1/σ_p²))⁻¹ with σ̂² the data residual
     variance per degree of freedom."""
     n_par = normal_data.shape[0] + n_linear
     sigma2 = data_cost / max(n_data - n_par, 1)
     information = normal_data / max(sigma2, 1e-300)
-    if prior_std:
-        information[np.arange(n_vehicle), np.arange(n_vehicle)] += 1.0 / prior_std**2
+    if prior_std is not None:
+        n_v = prior_std.size
+        information[np.arange(n_v), np.arange(n_v)] += 1.0 / prior_std**2
     cov = np.linalg.pinv(information, rcond=1e-9, hermitian=True)
     return cov, np.sqrt(np.clip(np.diag(cov), 0, None))
 
@@ -272,19 +289,20 @@ def _modes_in_band(split, scales, vehicle, c, band_hz):
             c.astype(complex) @ modes.mode_shapes[:, inside], modes.poles_rad_s[inside])
 
 
-def _modes_with_uncertainty(split, scales, fitted, cov, vehicle, c, band_hz,
-                            max_relative_std, prior_std) -> ModalEstimate:
+def _modes_with_uncertainty(split, scales, parameters, cov, vehicle, c, band_hz,
+                            max_relative_std) -> ModalEstimate:
     f, zeta, shapes, poles = _modes_in_band(split, scales, vehicle, c, band_hz)
     n = f.size
     if n == 0:
         return ModalEstimate.empty(f"the updated model has no mode in {band_hz} Hz",
                                    n_channels=c.shape[0], method="model-update")
     # sensitivities d(f, ζ)/d(log s) by forward differences, matched by nearest frequency
+    fitted, prior_std = parameters.fitted, parameters.prior_std
     jac_f = np.zeros((n, len(fitted)))
     jac_z = np.zeros((n, len(fitted)))
     for j, gi in enumerate(fitted):
         s = scales.copy()
-        s[gi] *= np.exp(_FD_STEP)
+        s[gi] = s[gi] + _FD_STEP if parameters.additive[j] else s[gi] * np.exp(_FD_STEP)
         f_j, z_j, _, _ = _modes_in_band(split, s, vehicle, c,
                                         (band_hz[0] * 0.5, band_hz[1] * 2))
         idx = np.argmin(np.abs(f_j[None, :] - f[:, None]), axis=1)
@@ -297,8 +315,8 @@ def _modes_with_uncertainty(split, scales, fitted, cov, vehicle, c, band_hz,
     shapes, norms = observable_basis(shapes, repeated_groups(poles))
     seen = norms > 1e-6 * max(norms.max(), 1e-300)
     constrained = f_std / f <= max_relative_std
-    if prior_std:
-        prior_f_std = prior_std * np.linalg.norm(jac_f, axis=1)
+    if prior_std is not None:
+        prior_f_std = np.linalg.norm(jac_f * prior_std[None, :], axis=1)
         constrained &= f_std <= OBSERVED_FRACTION * prior_f_std
     keep = seen & constrained
     message = ""
@@ -307,8 +325,8 @@ def _modes_with_uncertainty(split, scales, fitted, cov, vehicle, c, band_hz,
                    for fi, sd, ob, k in zip(f, f_std, seen, keep, strict=True) if not k]
         message = (f"{(~keep).sum()} of {n} in-band modes not constrained by the data "
                    f"(limit {100 * max_relative_std:.0f} %"
-                   + (f", or above {OBSERVED_FRACTION:g} of the prior's std" if prior_std
-                      else "") + f"): {', '.join(dropped)}")
+                   + (f", or above {OBSERVED_FRACTION:g} of the prior's std"
+                      if prior_std is not None else "") + f"): {', '.join(dropped)}")
     shapes_kept = shapes[:, keep]
     shapes_kept = shapes_kept / np.maximum(np.linalg.norm(shapes_kept, axis=0, keepdims=True),
                                            1e-300)

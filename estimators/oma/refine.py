@@ -11,7 +11,8 @@ with the channel shapes ψ_r, contact participations L2_r, L1_r, the poles λ_r 
 residual matrix D (out-of-band modes) as unknowns, the input structure W(ω) (delays, L/R
 coherence) known from the geometry and speed, and a Sussman input S_d = G_d/(f² + f₀²). All
 parameters are fitted by trust-region least squares on the entries of the upper triangle,
-normalised by √(G_ii G_jj), starting from the modes of a nominal vehicle (the one the agent
+normalised by √(G_ii G_jj) (the residual of :mod:`estimators.oma.spectral_fit`, shared with
+model updating), starting from the modes of a nominal vehicle (the one the agent
 knows, which may differ from the true one). Accelerometer spectra are divided by ω⁴.
 
 This is a grey-box method: it needs a nominal model for its starting point. Damping and the
@@ -28,6 +29,7 @@ import numpy as np
 import scipy.optimize
 
 from estimators.errors import EstimatorValueError, check_observation
+from estimators.oma.spectral_fit import prepare_band
 from estimators.spectra import SpectralMatrix
 from railenv.errors import check_choice
 from railenv.track.input_psd import input_structure
@@ -97,9 +99,13 @@ def refine_modes(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     keep = (f_all >= band_hz[0]) & (f_all <= band_hz[1]) & (f_all > 0)
     if keep.sum() < 20:
         raise EstimatorValueError(f"band_hz={band_hz!r} holds {int(keep.sum())} lines; need 20")
-    f = f_all[keep]
+    # every channel pair (the upper triangle) of the displacement spectra, normalised
+    band = prepare_band(spectra, band_hz, references=range(n_ch),
+                        divide_by=(2 * np.pi * f_all) ** 4 if quantity == "acceleration"
+                        else None)
+    f = band.f_hz
     w = 2 * np.pi * f
-    g = spectra.psd()[keep] / ((w**4)[:, None, None] if quantity == "acceleration" else 1.0)
+    g = band.psd
     modes = vehicle.modes()
     in_band = (modes.frequencies_hz >= band_hz[0] / 2) & (modes.frequencies_hz <= band_hz[1])
     if not in_band.any():
@@ -113,9 +119,6 @@ def refine_modes(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     use_l1 = bool(np.any(vehicle.T1))
     n, n_c = lam0.size, vehicle.n_contacts
     structure = input_structure(vehicle, coherence, speed_mps, f)
-    diag = np.abs(np.einsum("fii->fi", g))
-    scale = np.sqrt(diag[:, :, None] * diag[:, None, :])
-    iu = np.triu_indices(n_ch)
     f0 = f0_guess_hz if f0_guess_hz is not None else 0.1 * speed_mps
 
     sizes = [n, n, 2 * n_ch * n, 2 * n_c * n, 2 * n_c * n if use_l1 else 0, n_ch * n_c, 2]
@@ -145,8 +148,7 @@ def refine_modes(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
         return source[:, None, None] * (frf @ structure @ np.conj(np.swapaxes(frf, 1, 2)))
 
     def residual(theta):
-        r = ((g - model(theta)) / scale)[:, iu[0], iu[1]]
-        return np.concatenate([r.real.ravel(), r.imag.ravel()])
+        return band.residual(band.entries(model(theta)))
 
     # starting level: match the mean diagonal with the nominal model at unit level
     theta0 = np.concatenate([

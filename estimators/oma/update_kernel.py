@@ -44,6 +44,40 @@ def nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
+class FittedParameters:
+    """What the fit varies: the fitted sets of a split (indices ``fitted``), each either a
+    scale factor (θ = ln s, nominal 0) or an offset (θ = the coefficient itself, e.g. the car
+    body's centre of mass in m), with an optional Gaussian prior θ ~ N(0, prior_std²).
+
+    Attributes
+    ----------
+    nominal : ndarray, shape (n_sets,)
+        Coefficients of the nominal vehicle (1 per scale, 0 per offset).
+    fitted : ndarray of int, shape (n_fit,)
+    additive : ndarray of bool, shape (n_fit,)
+    prior_std : ndarray, shape (n_fit,), or None
+    lower, upper : ndarray, shape (n_fit,)
+        Bounds on θ.
+    """
+
+    nominal: np.ndarray
+    fitted: np.ndarray
+    additive: np.ndarray
+    prior_std: np.ndarray | None
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def coefficients(self, theta: np.ndarray) -> np.ndarray:
+        s = self.nominal.copy()
+        s[self.fitted] = np.where(self.additive, theta, np.exp(theta))
+        return s
+
+    def chain(self, theta: np.ndarray) -> np.ndarray:
+        """∂coefficient/∂θ of the fitted sets."""
+        return np.where(self.additive, 1.0, np.exp(theta))
+
+
+@dataclass(frozen=True, eq=False)
 class KernelValue:
     """The fit at one θ.
 
@@ -73,12 +107,13 @@ class SpectrumModel:
     ``source`` (see the module docstring)."""
 
     def __init__(self, band: FitBand, response: VehicleResponse, structure: np.ndarray,
-                 source, n_groups: int, prior_std: float | None) -> None:
+                 source, parameters: FittedParameters) -> None:
         self.band, self.response, self.structure, self.source = band, response, structure, source
-        self.n_groups = n_groups
+        self.parameters = parameters
         self.n_vehicle = response.fitted.size
         self.n_theta = self.n_vehicle + source.n_nonlinear()
-        self.prior_std = prior_std
+        prior = parameters.prior_std
+        self.prior_weight = None if prior is None else 1.0 / prior
         self.noise = 1.0 / band.scale[:, band.auto_entries]  # (n_f, n_ch)
         refs = list(band.references)
         self.refs = np.array(refs)
@@ -95,9 +130,7 @@ class SpectrumModel:
         self._auto_rows = band.rows[~in_block]
 
     def scales(self, theta: np.ndarray) -> np.ndarray:
-        s = np.ones(self.n_groups)
-        s[self.response.fitted] = np.exp(theta[:self.n_vehicle])
-        return s
+        return self.parameters.coefficients(theta[:self.n_vehicle])
 
     def _gather(self, block: np.ndarray, autos: np.ndarray) -> np.ndarray:
         """Normalised entries (..., n_f, n_e) from the reference columns P[..., :, :, refs]
@@ -115,7 +148,9 @@ class SpectrumModel:
         need W H_refᴴ only. The derivatives use the rank-one factors of ∂H (left ⊗ right per
         factor column r): ∂(H W H_refᴴ)_ik = left_ir u_rk + v_ri conj(left_{ref k, r}) with
         u = right W H_refᴴ, v = conj(right) (H W)ᵀ, and ∂P_ii = 2 Re(left_ir conj(v_ri))."""
-        h, dh = self.response.transfer(self.scales(theta), derivatives)
+        theta_v = theta[:self.n_vehicle]
+        h, dh = self.response.transfer(self.parameters.coefficients(theta_v), derivatives,
+                                       self.parameters.chain(theta_v))
         hw = h @ self.structure
         w_href = self.structure @ np.conj(np.swapaxes(h[:, self.refs], 1, 2))  # (n_f, n_c, R)
         p = self._gather(h @ w_href, np.sum(h * np.conj(hw), axis=2).real + 0j)
@@ -170,8 +205,8 @@ class SpectrumModel:
         coef = nnls_normal(gram, rhs)
         error = b.target - self.model_entries(basis, coef, p)
         data_cost = b.weight**2 * float(np.sum(np.abs(error) ** 2))
-        prior_cost = float(np.sum((theta[:n_v] / self.prior_std) ** 2)) if self.prior_std \
-            else 0.0
+        prior_cost = 0.0 if self.prior_weight is None else \
+            float(np.sum((theta[:n_v] * self.prior_weight) ** 2))
         if not derivatives:
             return KernelValue(data_cost + prior_cost, data_cost, coef, basis)
         n_b = basis.shape[1]
@@ -193,16 +228,16 @@ class SpectrumModel:
             a_d = a_d[active]
             normal = inner_dd - a_d.T @ np.linalg.solve(gram[np.ix_(active, active)], a_d)
         normal = b.weight**2 * normal
-        if self.prior_std:
+        if self.prior_weight is not None:
             gradient = gradient.copy()
-            gradient[:n_v] += theta[:n_v] / self.prior_std**2
+            gradient[:n_v] += theta[:n_v] * self.prior_weight**2
         return KernelValue(data_cost + prior_cost, data_cost, coef, basis, gradient, normal)
 
     def prior_normal(self) -> np.ndarray:
         """JᵀJ of the prior rows (diagonal 1/σ_p² on the vehicle factors)."""
         normal = np.zeros((self.n_theta, self.n_theta))
-        if self.prior_std:
-            normal[np.arange(self.n_vehicle), np.arange(self.n_vehicle)] = 1 / self.prior_std**2
+        if self.prior_weight is not None:
+            normal[np.arange(self.n_vehicle), np.arange(self.n_vehicle)] = self.prior_weight**2
         return normal
 
 

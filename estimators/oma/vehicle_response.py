@@ -11,7 +11,9 @@ with g = −ω² for accelerometers (1 for displacements), C and E the channels'
 Z⁻¹ is evaluated in modal form (one eigen-decomposition of the state matrix per s, then every
 line is a diagonal solve). With θ_j = ln s_j,
 
-    ∂H/∂θ_j = g s_j C Z⁻¹ (T_j − Z_j Z⁻¹T),
+    ∂H/∂θ_j = g s_j C Z⁻¹ (T_j − Z_j Z⁻¹T)
+
+(for an additive coefficient, an offset θ_j = s_j, the factor s_j is 1),
 
 and each part Z_j = K_j − ω²M_j + jωC_j is stored as a low-rank factorisation V_j D_j(ω) V_jᵀ
 (rank 1 for one spring, damper, mass or inertia): the derivatives of every parameter then cost
@@ -96,9 +98,12 @@ class VehicleResponse:
         return tuple(values[a:b].reshape(shape) for a, b, shape in
                      zip(self._bounds[:-1], self._bounds[1:], self._shapes, strict=True))
 
-    def transfer(self, scales: np.ndarray, derivatives: bool = False):
+    def transfer(self, scales: np.ndarray, derivatives: bool = False,
+                 chain: np.ndarray | None = None):
         """(H, ∂H/∂θ): H of shape (n_f, n_ch, n_c); ∂H/∂θ a :class:`TransferDerivative`, or
-        None without ``derivatives``."""
+        None without ``derivatives``. ``scales`` are the coefficients of every set; ``chain``
+        (n_fitted,) is ∂coefficient/∂θ of the fitted ones (default the coefficients
+        themselves: θ = ln s)."""
         n = self.n_dof
         m, cc, k, t1, t2 = self.matrices(scales)
         m_inv = np.linalg.inv(m)
@@ -114,7 +119,8 @@ class VehicleResponse:
         if not derivatives:
             return h, None
         c_alpha = ((self.c @ vec[:n])[None] * resolvent[:, None, :]) @ left  # (n_f, n_ch, n)
-        s = np.asarray(scales, dtype=float)[self.fitted]
+        s = np.asarray(scales, dtype=float)[self.fitted] if chain is None else \
+            np.asarray(chain, dtype=float)
         owner_gain = s[self._owners][None, :] * self.gain[:, None]  # (n_f, R)
         # column r of Z_j: −g s_j (C Z⁻¹ v_r) d_r(ω) (v_rᵀ Z⁻¹ T)
         outer_left = -(c_alpha @ self._v) * (self._d * owner_gain)[:, None, :]  # (n_f, n_ch, R)

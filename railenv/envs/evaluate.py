@@ -44,6 +44,10 @@ class Evaluation:
     identification : Identification
     messages : dict
     seed : int
+    diagnostics : dict str -> float
+        Raw modal errors behind the capped score terms (:func:`modal_diagnostics`): mean
+        |Δf|/f, |Δζ|/ζ and MAC over the paired target modes, the paired fraction of the
+        target modes below 10 Hz, and the number of modes the estimate reports unobserved.
     """
 
     score: float
@@ -56,6 +60,7 @@ class Evaluation:
     identification: Identification
     messages: dict = field(default_factory=dict)
     seed: int = -1
+    diagnostics: dict = field(default_factory=dict)
 
 
 def as_layout(layout, vehicle) -> Layout:
@@ -109,7 +114,28 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
                    "modal": modal_part, "track": track_part, "sensor_cost": cost,
                    "score": total}
     return Evaluation(total, score_terms, pairing.pairs, pairing.mac, f_ref, z_ref, track_table,
-                      result, dict(result.messages), scenario.seed)
+                      result, dict(result.messages), scenario.seed,
+                      modal_diagnostics(pairing.pairs, pairing.mac, f_ref, z_ref, modal))
+
+
+#: The band of the out-of-class targets' identified fraction [Hz].
+DIAGNOSTIC_MAX_HZ = 10.0
+
+
+def modal_diagnostics(pairs, mac_matrix, f_ref, z_ref, modal) -> dict:
+    """Raw errors of a pairing: mean |Δf|/f, |Δζ|/ζ and MAC over the paired modes (NaN with
+    none), the paired fraction of the target modes below :data:`DIAGNOSTIC_MAX_HZ`, and the
+    count of modes reported unobserved."""
+    f_err = [abs(modal.frequencies_hz[e] - f_ref[r]) / f_ref[r] for r, e in pairs]
+    z_err = [abs(modal.damping_ratios[e] - z_ref[r]) / z_ref[r] for r, e in pairs]
+    macs = [mac_matrix[r, e] for r, e in pairs]
+    low = f_ref < DIAGNOSTIC_MAX_HZ
+    paired_low = sum(1 for r, _ in pairs if low[r])
+    return {"frequency_error": float(np.mean(f_err)) if f_err else np.nan,
+            "damping_error": float(np.mean(z_err)) if z_err else np.nan,
+            "mac_paired": float(np.mean(macs)) if macs else np.nan,
+            "identified_below_10hz": paired_low / max(int(low.sum()), 1),
+            "n_unobserved": int(np.size(modal.unobserved_hz))}
 
 
 @dataclass(frozen=True, eq=False)

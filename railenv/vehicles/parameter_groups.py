@@ -195,7 +195,10 @@ class GroupMatrices:
         The groups present in the model.
     mass, damping, stiffness : ndarray, shape (n_groups, n_dof, n_dof)
     rail_velocity_gain, rail_displacement_gain : ndarray, shape (n_groups, n_dof, n_contacts)
-        With s (n_groups) scale factors, M(s) = Σ_g s_g mass[g], and so on.
+        With s (n_groups) coefficients, M(s) = Σ_g s_g mass[g], and so on.
+    additive : tuple of bool
+        True for the sets whose coefficient is an offset (nominal 0, e.g. the car body's
+        centre of mass in m, ``"body.com_x_m"``) rather than a scale factor (nominal 1).
     """
 
     groups: tuple[str, ...]
@@ -204,6 +207,13 @@ class GroupMatrices:
     stiffness: np.ndarray
     rail_velocity_gain: np.ndarray
     rail_displacement_gain: np.ndarray
+    additive: tuple = ()
+
+    @property
+    def nominal(self) -> np.ndarray:
+        """The coefficients of the nominal vehicle: 1 per scale factor, 0 per offset."""
+        additive = np.asarray(self.additive or (False,) * len(self.groups), dtype=bool)
+        return np.where(additive, 0.0, 1.0)
 
     def assemble(self, scales: np.ndarray) -> tuple[np.ndarray, ...]:
         """(M, C, K, T1, T2) at scale factors ``scales`` (shape (n_groups,))."""
@@ -234,9 +244,44 @@ def group_matrices(vehicle: VehicleModel, kind: str = "group") -> GroupMatrices:
         doubled = scaled_parameters(vehicle, dict.fromkeys(keys, 2.0))
         for n, base in zip(names, nominal, strict=True):
             parts[n].append(getattr(doubled, n) - base)
-    result = GroupMatrices(tuple(sets), *(np.array(parts[n]) for n in names))
+    groups = list(sets)
+    if kind == "element":
+        for name, mass_part in body_offset_parts(vehicle).items():
+            groups.append(name)
+            parts["mass"].append(mass_part)
+            for n, base in zip(names[1:], nominal[1:], strict=True):
+                parts[n].append(np.zeros_like(base))
+    additive = tuple(g.startswith(f"{CAR_BODY}.com_") for g in groups)
+    result = GroupMatrices(tuple(groups), *(np.array(parts[n]) for n in names), additive)
     cache[kind] = result
     return result
+
+
+#: The body whose centre-of-mass offset the element parameterisation can fit.
+CAR_BODY = "body"
+
+
+def body_offset_parts(vehicle: VehicleModel) -> dict[str, np.ndarray]:
+    """Mass-matrix parts per metre of car-body centre-of-mass offset, to first order.
+
+    With the DOFs kept at the nominal centre, a centre of mass at (Δx, Δy) moves as
+    z − Δx θ + Δy φ, so M = m a aᵀ + diag(I) with a = (1, −Δx, Δy): the bounce–pitch entries
+    gain −m Δx and the bounce–roll ones m Δy (the m Δ² terms are below 10⁻⁴ of the inertias
+    for offsets of centimetres and are left out). Keys ``"body.com_x_m"`` (if the body
+    pitches) and ``"body.com_y_m"`` (if it rolls); empty without a car body."""
+    names = vehicle.dof_names
+    if f"{CAR_BODY}.bounce" not in names:
+        return {}
+    mass = vehicle.body(CAR_BODY).mass_kg
+    z = names.index(f"{CAR_BODY}.bounce")
+    out = {}
+    for dof, key, sign in (("pitch", "com_x_m", -1.0), ("roll", "com_y_m", 1.0)):
+        if f"{CAR_BODY}.{dof}" in names:
+            k = names.index(f"{CAR_BODY}.{dof}")
+            part = np.zeros((len(names), len(names)))
+            part[z, k] = part[k, z] = sign * mass
+            out[f"{CAR_BODY}.{key}"] = part
+    return out
 
 
 def scatter_factors(relative_std: dict[str, float], rng: np.random.Generator) -> dict[str, float]:
