@@ -176,12 +176,15 @@ def test_one_thousand_random_masked_episodes(env_id):
     assert np.std(rewards) > 0
 
 
-#: The PPO test's env: the small 6-DOF scenario without faults, and a sensor cost (0.1 per
-#: sensor) that dominates the spread of the accuracy terms, so that the better policy is known:
-#: few sensors, well placed. The test checks that learning works, not which layout is best.
+#: The PPO test's env: the small 6-DOF scenario without faults, the track part of the score
+#: only (with one or two sensors on a 20 s record the modal part is mostly noise from one
+#: scenario to the next), and a sensor cost (0.1 per sensor) that dominates the spread of the
+#: track terms, so that the better policy is known: few sensors, well placed. The test checks
+#: that learning works, not which layout is best.
 PPO_KWARGS = {"vehicle": "6dof", "scenario": {**SMALL, "fault_probabilities": {}},
               "budget": 4, "min_sensors": 1,
-              "score": {"sensor_cost": dict.fromkeys(("axle_box", "bogie", "body"), 0.1)}}
+              "score": {"weight_modal": 0.0,
+                        "sensor_cost": dict.fromkeys(("axle_box", "bogie", "body"), 0.1)}}
 
 
 def _policy_rewards(env, policy, seeds, rng=None) -> np.ndarray:
@@ -210,8 +213,8 @@ def _policy_rewards(env, policy, seeds, rng=None) -> np.ndarray:
 def test_maskable_ppo_trains_on_sensor_layout_six_dof():
     """1,024 steps of MaskablePPO on 4 training scenarios; on 16 held-out scenarios (fresh
     seeds) the trained policy beats the untrained one and random masked play, paired by
-    scenario (measured with policy seeds 0, 1, 2: +0.23, +0.23, +0.20 over the untrained
-    policy and +0.17, +0.17, +0.14 ± 0.04 over random play)."""
+    scenario (measured with policy seeds 0, 1, 2: +0.22, +0.24, +0.27 over the untrained
+    policy and +0.20, +0.20, +0.23 ± 0.03 over random play)."""
     from sb3_contrib import MaskablePPO
 
     train_env = gym.make("railenv/SensorLayout-v0", scenario_pool=4, **PPO_KWARGS)
@@ -229,9 +232,10 @@ def test_maskable_ppo_trains_on_sensor_layout_six_dof():
 
 @pytest.mark.slow
 def test_more_sensors_of_the_right_kind_score_at_least_as_well_as_the_poor_layout():
-    """17-DOF, the env's default scenario (15 % scatter, SNR 10-30 dB, dropout and spike
-    faults), 20 seeds: the poor layout plus the middle axle boxes and the bogie centres scores
-    at least as well as the poor layout. The sensor cost is left out: it grows with every
+    """17-DOF, the env's default scenario (per-element scatter 15 %, a 5 cm centre-of-mass
+    offset, mixed track families, SNR 10-30 dB, dropout and spike faults), 20 seeds: the poor
+    layout plus the middle axle boxes and the bogie centres scores at least as well as the
+    poor layout. The sensor cost is left out: it grows with every
     sensor by construction, and the check is about what the estimates reward."""
     config = ScenarioConfig.env_default("17dof")
     poor = Layout.preset("poor", config.vehicle)

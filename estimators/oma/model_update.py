@@ -72,8 +72,6 @@ OBSERVED_FRACTION = 0.5
 #: ones the 300 s, 17-DOF fits were biased by up to −1.5 % on the bogie modes (weights that
 #: follow each line's estimation error); 9 lines halved it (2400 s records remove it).
 SMOOTHING_LINES = 9
-#: Log step of the finite-difference modal sensitivities.
-_FD_STEP = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -280,34 +278,31 @@ def _posterior(normal_data: np.ndarray, data_cost: float, n_data: int, n_linear:
     return cov, np.sqrt(np.clip(np.diag(cov), 0, None))
 
 
-def _modes_in_band(split, scales, vehicle, c, band_hz):
-    m, cc, k, _, _ = split.assemble(scales)
-    modes = modal_analysis(m, cc, k, vehicle.dof_names)
-    f = modes.frequencies_hz
-    inside = (f >= band_hz[0]) & (f <= band_hz[1])
-    return (f[inside], modes.damping_ratios[inside],
-            c.astype(complex) @ modes.mode_shapes[:, inside], modes.poles_rad_s[inside])
-
-
 def _modes_with_uncertainty(split, scales, parameters, cov, vehicle, c, band_hz,
                             max_relative_std) -> ModalEstimate:
-    f, zeta, shapes, poles = _modes_in_band(split, scales, vehicle, c, band_hz)
+    m, cc, k, _, _ = split.assemble(scales)
+    modes = modal_analysis(m, cc, k, vehicle.dof_names)
+    inside = (modes.frequencies_hz >= band_hz[0]) & (modes.frequencies_hz <= band_hz[1])
+    f, zeta = modes.frequencies_hz[inside], modes.damping_ratios[inside]
+    poles, phi = modes.poles_rad_s[inside], modes.mode_shapes[:, inside]
+    shapes = c.astype(complex) @ phi
     n = f.size
     if n == 0:
         return ModalEstimate.empty(f"the updated model has no mode in {band_hz} Hz",
                                    n_channels=c.shape[0], method="model-update")
-    # sensitivities d(f, ζ)/d(log s) by forward differences, matched by nearest frequency
+    # pole sensitivities of the symmetric quadratic problem (left = right eigenvectors):
+    # ∂λ/∂θ_j = −(∂s_j/∂θ_j) φᵀ(λ²M_j + λC_j + K_j)φ / φᵀ(2λM + C)φ
     fitted, prior_std = parameters.fitted, parameters.prior_std
-    jac_f = np.zeros((n, len(fitted)))
-    jac_z = np.zeros((n, len(fitted)))
-    for j, gi in enumerate(fitted):
-        s = scales.copy()
-        s[gi] = s[gi] + _FD_STEP if parameters.additive[j] else s[gi] * np.exp(_FD_STEP)
-        f_j, z_j, _, _ = _modes_in_band(split, s, vehicle, c,
-                                        (band_hz[0] * 0.5, band_hz[1] * 2))
-        idx = np.argmin(np.abs(f_j[None, :] - f[:, None]), axis=1)
-        jac_f[:, j] = (f_j[idx] - f) / _FD_STEP
-        jac_z[:, j] = (z_j[idx] - zeta) / _FD_STEP
+    chain = np.where(parameters.additive, 1.0, scales[fitted])
+    quad = [np.einsum("ir,jik,kr->jr", phi, part[fitted], phi)
+            for part in (split.mass, split.damping, split.stiffness)]
+    d_lam = -chain[:, None] * (poles**2 * quad[0] + poles * quad[1] + quad[2]) \
+        / modes.modal_scaling[inside][None, :]  # (n_fit, n)
+    modulus = np.abs(poles)
+    d_modulus = (np.conj(poles)[None, :] * d_lam).real / modulus[None, :]
+    jac_f = (d_modulus / (2 * np.pi)).T
+    jac_z = (-(d_lam.real) / modulus[None, :]
+             + poles.real[None, :] * d_modulus / modulus[None, :] ** 2).T
     f_std = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_f, cov, jac_f), 0, None))
     z_std = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_z, cov, jac_z), 0, None))
     # repeated poles: rotate each group so the channels see its first members (the rest are

@@ -243,7 +243,7 @@ class SpectrumModel:
 
 def levenberg_marquardt(kernel: SpectrumModel, theta0: np.ndarray, lower: np.ndarray,
                         upper: np.ndarray, *, max_evaluations: int = 40,
-                        ftol: float = 1e-8) -> tuple[np.ndarray, KernelValue, int, str]:
+                        ftol: float = 1e-6) -> tuple[np.ndarray, KernelValue, int, str]:
     """Minimise ``kernel``'s cost within [lower, upper] by Levenberg–Marquardt on the normal
     equations (steps clipped to the bounds; Marquardt's diagonal scaling). Returns (θ, value
     with derivatives at θ, evaluations, why it stopped)."""
