@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import logging
-from concurrent.futures import ProcessPoolExecutor
 
 import pandas as pd
-from tqdm import tqdm
 
 from railenv.envs import ProcessingConfig, ScenarioConfig, ScoreConfig, evaluate_on, realise
 from railenv.sensors import Layout
@@ -38,20 +36,11 @@ def compare_layouts(layouts: list[Layout], config: ScenarioConfig, seeds: list[i
     (in ``workers`` processes when > 1; the result does not depend on the number)."""
     processing = processing or ProcessingConfig.default_for(config.vehicle,
                                                             fs_hz=float(config.fs_hz))
+    from experiments.runs import map_in_order
+
     tasks = [(layouts, processing, config, score, seed) for seed in seeds]
-    bar = tqdm(total=len(tasks), desc="scenarios", disable=not progress, unit="scenario")
-    rows: list[dict] = []
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for result in pool.map(_evaluate_seed, tasks):
-                rows.extend(result)
-                bar.update()
-    else:
-        for task in tasks:
-            rows.extend(_evaluate_seed(task))
-            bar.update()
-    bar.close()
-    return pd.DataFrame(rows)
+    results = map_in_order(_evaluate_seed, tasks, workers=workers, progress=progress)
+    return pd.DataFrame([row for rows in results for row in rows])
 
 
 def summarise(per_seed: pd.DataFrame) -> pd.DataFrame:

@@ -16,10 +16,7 @@ The estimators see none of it (DESIGN.md §6); only the score does.
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
-
 import pandas as pd
-from tqdm import tqdm
 
 from railenv.envs import ProcessingConfig, ScenarioConfig, evaluate_on, realise
 from railenv.envs.track_families import TRACK_FAMILIES
@@ -63,21 +60,12 @@ def robustness_table(layouts, seeds, *, truths=tuple(TRUTHS), vehicle="17dof",
         from railenv.errors import RailenvValueError
 
         raise RailenvValueError(f"--truths {unknown}; choose among {', '.join(TRUTHS)}")
+    from experiments.runs import map_in_order
+
     tasks = [(t, TRUTHS[t], vehicle, tuple(layouts), int(s), snr_db) for t in truths
              for s in seeds]
-    bar = tqdm(total=len(tasks), desc="scenarios", disable=not progress, unit="scenario")
-    rows: list[dict] = []
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for result in pool.map(_truth_rows, tasks):
-                rows.extend(result)
-                bar.update()
-    else:
-        for task in tasks:
-            rows.extend(_truth_rows(task))
-            bar.update()
-    bar.close()
-    return pd.DataFrame(rows)
+    results = map_in_order(_truth_rows, tasks, workers=workers, progress=progress)
+    return pd.DataFrame([row for rows in results for row in rows])
 
 
 def summary(per_seed: pd.DataFrame) -> pd.DataFrame:

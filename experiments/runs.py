@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -78,3 +80,24 @@ def markdown_table(table: pd.DataFrame, float_format: str = "{:.4g}") -> str:
     rule = "| " + " | ".join("---" for _ in table.columns) + " |"
     rows = ["| " + " | ".join(cell(v) for v in row) + " |" for row in table.itertuples(False)]
     return "\n".join([header, rule, *rows])
+
+
+def map_in_order(function: Callable, tasks: Sequence, *, workers: int = 1,
+                 progress: bool = True, desc: str = "scenarios") -> list:
+    """``[function(t) for t in tasks]``, in ``workers`` processes when > 1 (the result, in
+    task order, does not depend on the number), with a progress bar."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(tasks), desc=desc, disable=not progress, unit="scenario")
+    results = []
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for result in pool.map(function, tasks):
+                results.append(result)
+                bar.update()
+    else:
+        for task in tasks:
+            results.append(function(task))
+            bar.update()
+    bar.close()
+    return results

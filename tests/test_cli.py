@@ -40,6 +40,28 @@ def test_compare_writes_tables_and_intervals(tmp_path, capsys):
     assert capsys.readouterr().out == ""  # --quiet
 
 
+def test_robustness_table_per_truth_and_layout(tmp_path, capsys):
+    """Two truths, two layouts, two scenarios of the 6-DOF car: one summary row per (truth,
+    layout) whose mean is that of its per-scenario rows; the in-class truth is Sussman."""
+    code = main(["robustness", "--vehicle", "6dof", "--layouts", "poor,augmented",
+                 "--truths", "in-class,element/fra", "--scenarios", "2", "--quiet",
+                 "--out", str(tmp_path)])
+    assert code == 0
+    folder = tmp_path / "robustness"
+    per_seed = pd.read_csv(folder / "per_scenario.csv")
+    assert per_seed.groupby(["truth", "layout"]).size().tolist() == [2, 2, 2, 2]
+    assert set(per_seed[per_seed["truth"] == "in-class"]["family"]) == {"sussman"}
+    summary = pd.read_csv(folder / "summary.csv")
+    cell = summary[(summary["truth"] == "element/fra")
+                   & (summary["layout"] == "augmented")]["score"].iloc[0]
+    expected = per_seed[(per_seed["truth"] == "element/fra")
+                        & (per_seed["layout"] == "augmented")]["score"].mean()
+    assert float(cell.split(" ± ")[0]) == pytest.approx(expected, abs=5e-4)
+    assert "railenv robustness --layouts poor,augmented" in (folder / "summary.md").read_text()
+    assert main(["robustness", "--truths", "in-class,nonsense", "--out", str(tmp_path)]) == 2
+    assert "nonsense" in capsys.readouterr().err
+
+
 def test_bad_arguments_exit_with_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\nsites = ["Z1", "bogie9_centre"]\n')

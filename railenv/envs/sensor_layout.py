@@ -16,8 +16,8 @@ class SensorLayoutEnv(RailenvBase):
     ## Description
 
     Choose where the accelerometers of a diagnostic vehicle go. Each episode draws a scenario
-    (a true vehicle scattered around the nominal one, a track of a random class, a speed, an
-    SNR and sensor faults, :class:`railenv.envs.ScenarioConfig`); the agent places sensors one
+    (a true vehicle scattered around the nominal one, a track of a random family and class, a
+    speed, an SNR and sensor faults, :class:`railenv.envs.ScenarioConfig`); the agent places sensors one
     at a time on candidate sites (axle boxes, bogie frames, car body) and stops. The layout is
     then measured on the scenario, identified with fixed processing settings
     (:class:`railenv.envs.ProcessingConfig`, default fitted to the vehicle: grey-box model
@@ -59,9 +59,11 @@ class SensorLayoutEnv(RailenvBase):
 
     * ``vehicle``: ``"6dof"``, ``"10dof"``, ``"17dof"`` (default), a VehicleModel or a TOML path.
     * ``scenario``: ScenarioConfig, or a dict of its fields completed by
-      :data:`railenv.envs.scenario.ENV_SCENARIO_DEFAULTS` (default: the vehicle scattered 15 %,
-      speed 20–30 m/s, Sussman A–C, 300 s at 200 Hz, SNR 10–30 dB, 5 % dropout and spike
-      faults per site).
+      :data:`railenv.envs.scenario.ENV_SCENARIO_DEFAULTS` (default: every mass, inertia,
+      spring and damper of the true vehicle scattered by its own 15 %, the car body's centre
+      of mass 5 cm off, a track family drawn per scenario among Sussman, ISO 8608, FRA and
+      German, speed 20–30 m/s, 300 s at 200 Hz, SNR 10–30 dB, 5 % dropout and spike faults
+      per site).
     * ``score``: ScoreConfig or dict. ``processing``: ProcessingConfig or dict.
     * ``sites``: candidate site names (default all of the vehicle's).
     * ``budget`` (default 8), ``min_sensors`` (default 2).
