@@ -125,3 +125,14 @@ def check_dataclass_keys(cls, values: dict) -> dict:
         raise RailenvValueError(f"unknown {cls.__name__} key(s) {'; '.join(hints)}; valid keys: "
                                 f"{', '.join(names)}")
     return values
+
+
+def file_error(path, error: Exception) -> RailenvError:
+    """Our error for a damaged or foreign file: the file's name, then what is wrong (the
+    message of ``error``, prefixed with the file unless it already names it); a TypeError
+    stays a :class:`RailenvTypeError`, anything else becomes a :class:`RailenvValueError`."""
+    message = str(error) or type(error).__name__
+    if str(path) not in message:
+        message = f"{path}: {message}"
+    return RailenvTypeError(message) if isinstance(error, TypeError) else \
+        RailenvValueError(message)

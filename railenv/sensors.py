@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railenv.errors import RailenvValueError, check_choice
+from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, file_error
 from railenv.vehicles.components import BodyPoint
 from railenv.vehicles.model import VehicleModel
 
@@ -264,7 +264,16 @@ class Layout:
     name: str = "custom"
 
     def __post_init__(self) -> None:
+        if isinstance(self.sites, str) or not isinstance(self.sites, tuple | list):
+            raise RailenvTypeError(
+                f"Layout.sites={self.sites!r} must be a tuple or list of site names, e.g. "
+                f"({self.sites!r},) for one site")
         sites = tuple(self.sites)
+        bad = [s for s in sites if not isinstance(s, str) or not s]
+        if bad:
+            raise RailenvTypeError(f"Layout.sites entries must be non-empty strings, got {bad}")
+        if not isinstance(self.name, str):
+            raise RailenvTypeError(f"Layout.name={self.name!r} must be a string")
         if not sites:
             raise RailenvValueError("Layout.sites is empty; a layout needs at least one site")
         duplicates = sorted({s for s in sites if sites.count(s) > 1})
@@ -323,7 +332,7 @@ class Layout:
         path = Path(path)
         try:
             spec = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as error:
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
             raise RailenvValueError(f"{path}: not valid TOML ({error})") from None
         unknown = set(spec) - {"name", "sites", "vehicle"}
         if unknown or "sites" not in spec:
@@ -331,8 +340,11 @@ class Layout:
                 f"{path}: a layout file has keys name, sites (required), vehicle; "
                 f"got {sorted(spec)}"
             )
-        layout = cls(tuple(spec["sites"]), spec.get("name", path.stem))
-        return layout.validate(vehicle) if vehicle is not None else layout
+        try:
+            layout = cls(spec["sites"], spec.get("name", path.stem))
+            return layout.validate(vehicle) if vehicle is not None else layout
+        except (ValueError, TypeError) as error:
+            raise file_error(path, error) from None
 
 
 def _toml_string(text: str) -> str:

@@ -142,7 +142,7 @@ def test_presets_per_vehicle():
 @pytest.mark.parametrize(("write", "read", "suffix", "rtol"), [
     (rio.write_csv, rio.read_csv, "csv", 0.0),
     (rio.write_parquet, rio.read_parquet, "parquet", 0.0),
-    (rio.write_uff, rio.read_uff, "uff", 1e-11),  # ASCII UFF keeps ~13 significant digits
+    (rio.write_uff, rio.read_uff, "uff", 0.0),  # binary double-precision UFF 58
 ])
 def test_recording_round_trips(run17, tmp_path, write, read, suffix, rtol):
     rec = measure(run17, Layout.preset("poor", run17.vehicle), snr_db=20,

@@ -17,9 +17,9 @@ class SensorLayoutEnv(RailenvBase):
 
     Choose where the accelerometers of a diagnostic vehicle go. Each episode draws a scenario
     (a true vehicle scattered around the nominal one, a track of a random family and class, a
-    speed, an SNR and sensor faults, :class:`railenv.envs.ScenarioConfig`); the agent places sensors one
-    at a time on candidate sites (axle boxes, bogie frames, car body) and stops. The layout is
-    then measured on the scenario, identified with fixed processing settings
+    speed, an SNR and sensor faults, :class:`railenv.envs.ScenarioConfig`); the agent places
+    sensors one at a time on candidate sites (axle boxes, bogie frames, car body) and stops.
+    The layout is then measured on the scenario, identified with fixed processing settings
     (:class:`railenv.envs.ProcessingConfig`, default fitted to the vehicle: grey-box model
     updating for the modes, and for the track the input spectrum fitted with it, the source
     fit) and scored (:class:`railenv.envs.ScoreConfig`).

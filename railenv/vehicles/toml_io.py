@@ -38,7 +38,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from railenv.errors import RailenvValueError, check_known_names
+from railenv.errors import RailenvValueError, check_known_names, file_error
 from railenv.vehicles.builder import VehicleBuilder
 from railenv.vehicles.components import BodyPoint, RailContact, RigidBody, SpringDamper
 from railenv.vehicles.model import VehicleModel
@@ -111,9 +111,12 @@ def load(path: str | Path) -> VehicleModel:
     path = Path(path)
     try:
         spec = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise RailenvValueError(f"{path}: not valid TOML ({error})") from None
-    return from_dict(spec, source=str(path))
+    try:
+        return from_dict(spec, source=str(path))
+    except (ValueError, TypeError, KeyError, AttributeError) as error:
+        raise file_error(path, error) from None
 
 
 def example_path(name: str = "half_car_10dof") -> Path:
