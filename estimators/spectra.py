@@ -72,6 +72,24 @@ class SpectralMatrix:
     exp_decay_per_s: float = 0.0
     n_averages: int = 0
 
+    def __post_init__(self) -> None:
+        f = np.asarray(self.f_hz)
+        s = np.asarray(self.S)
+        if f.ndim != 1 or not np.issubdtype(f.dtype, np.number) or not np.all(np.isfinite(f)):
+            raise EstimatorValueError(
+                f"SpectralMatrix.f_hz must be a finite 1-D array of frequencies, got shape "
+                f"{f.shape}")
+        if s.ndim != 3 or s.shape[0] != f.size or 0 in s.shape[1:]:
+            raise EstimatorValueError(
+                f"SpectralMatrix.S has shape {s.shape}; expected (n_f, n_ch, n_ch) (or "
+                f"(n_f, n_ch, n_references) for reference columns) with n_f = {f.size}")
+        if not np.issubdtype(s.dtype, np.number) or not np.all(np.isfinite(s)):
+            raise EstimatorValueError(
+                "SpectralMatrix.S contains NaN or inf (remove dropouts before estimating "
+                "spectra)")
+        if not (np.isfinite(self.fs_hz) and self.fs_hz > 0):
+            raise EstimatorValueError(f"SpectralMatrix.fs_hz={self.fs_hz!r} must be > 0")
+
     @property
     def n_channels(self) -> int:
         return self.S.shape[1]
@@ -115,8 +133,15 @@ def coherence_from_matrix(s: np.ndarray, squared: bool = True) -> np.ndarray:
 
 def as_recording_array(x: object) -> np.ndarray:
     try:
-        array = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
+        raw = np.asarray(x)
+        if np.iscomplexobj(raw):
+            raise EstimatorValueError(
+                f"x is complex ({raw.dtype}); give real time series of shape (n_samples, "
+                "n_channels) (the imaginary part would be dropped)")
+        array = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError) as error:
+        if isinstance(error, EstimatorValueError):
+            raise
         raise EstimatorValueError(
             "x must be a real array of shape (n_samples, n_channels)") from None
     if array.ndim == 1:
@@ -132,6 +157,22 @@ def as_recording_array(x: object) -> np.ndarray:
             "spectra (or use a DropoutFault mode that keeps numbers)"
         )
     return array
+
+
+def check_channels(name: str, channels, n_channels: int) -> list[int]:
+    """``channels`` as a list of distinct channel indices in 0..n_channels−1, or raise."""
+    try:
+        values = [int(c) for c in channels]
+    except (TypeError, ValueError):
+        raise EstimatorValueError(
+            f"{name}={channels!r} must be a sequence of channel indices") from None
+    if any(not isinstance(c, int | np.integer) or isinstance(c, bool) for c in channels):
+        raise EstimatorValueError(f"{name}={channels!r} must hold integer channel indices")
+    if not values or len(set(values)) != len(values) or \
+            min(values) < 0 or max(values) >= n_channels:
+        raise EstimatorValueError(
+            f"{name}={channels!r} must be distinct channel indices in 0..{n_channels - 1}")
+    return values
 
 
 def _positive_int(name: str, value: object, upper: int | None = None) -> int:

@@ -125,8 +125,12 @@ class Recording:
 
 
 def _as_per_channel(name: str, value, n_ch: int) -> np.ndarray:
-    array = np.broadcast_to(as_finite_array(name, value), (n_ch,)).astype(float)
-    return array
+    array = as_finite_array(name, value)
+    if array.ndim > 1 or array.size not in (1, n_ch):
+        raise RailenvValueError(
+            f"{name} has {array.size} value(s) (shape {array.shape}) for {n_ch} channels; give "
+            "one value or one per channel")
+    return np.broadcast_to(array.ravel(), (n_ch,)).astype(float)
 
 
 def measure(response: Response, layout: Layout, fs_hz: float | None = None, *,

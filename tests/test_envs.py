@@ -17,6 +17,7 @@ from railenv.envs import (
     evaluate,
     evaluate_batch,
     realise,
+    sample_masked,
 )
 from railenv.envs.scoring import modal_terms
 from railenv.sensors import Layout
@@ -98,14 +99,50 @@ def test_make_vec(env_id, mode):
     try:
         _, info = envs.reset(seed=3)
         finished = 0
-        for _ in range(25):
-            actions = np.array([_masked_choice(envs.single_action_space, m, rng)
-                                for m in info["action_mask"]])
+        envs.single_action_space.seed(0)
+        for step in range(25):
+            if step % 2:  # the documented vector route, then the test's own draw
+                actions = sample_masked(envs.single_action_space, info["action_mask"])
+            else:
+                actions = np.array([_masked_choice(envs.single_action_space, m, rng)
+                                    for m in info["action_mask"]])
             _, _, terminated, _, info = envs.step(actions)
             finished += int(np.sum(terminated))
         assert finished >= 2
     finally:
         envs.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_deep_copy_samples_under_its_own_mask(env_id):
+    import copy
+
+    env = gym.make(env_id, **SMALL_KWARGS).unwrapped
+    env.reset(seed=2)
+    clone = copy.deepcopy(env)
+    for _ in range(6):  # the copy moves on; the original stays where it was
+        mask = clone.action_masks()
+        action = clone.action_space.sample()
+        if isinstance(clone.action_space, gym.spaces.MultiDiscrete):
+            bounds = np.cumsum([0, *clone.action_space.nvec.tolist()])
+            assert all(mask[a + v] for a, v in zip(bounds[:-1], action, strict=True))
+        else:
+            assert mask[action]
+        _, _, terminated, _, _ = clone.step(action)
+        if terminated:
+            break
+    assert env._done is False
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("bad", [1.5, "a", None, [1, 2], np.ones((1, 9), dtype=int), 2.0])
+def test_non_integer_actions_raise_our_error(env_id, bad):
+    from railenv.errors import RailenvError
+
+    env = gym.make(env_id, **SMALL_KWARGS).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(RailenvError, match="action"):
+        env.step(bad)
 
 
 @pytest.mark.parametrize("env_id", IDS)

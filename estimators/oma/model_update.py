@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from estimators.errors import EstimatorValueError, check_observation
+from estimators.errors import EstimatorValueError, check_observation, check_rail_observation
 from estimators.metrics import observable_basis, repeated_groups
 from estimators.oma.input_spectrum import input_model
 from estimators.oma.selection import ModalEstimate
@@ -199,6 +199,9 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     -------
     ModelUpdate
     """
+    if not isinstance(spectra, SpectralMatrix):
+        raise EstimatorValueError(
+            f"spectra must be an estimators.spectra.SpectralMatrix, got {type(spectra).__name__}")
     check_choice("quantity", quantity, ("displacement", "acceleration"))
     check_choice("parameterisation", parameterisation, PARAMETER_KINDS)
     if not speed_mps > 0:
@@ -225,8 +228,7 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     band = prepare_band(spectra, band_hz, references=references, n_references=n_references,
                         smoothing_lines=smoothing_lines)
     c = check_observation(observation, band.n_channels, vehicle)
-    e = np.zeros((band.n_channels, vehicle.n_contacts)) if rail_observation is None else \
-        np.asarray(rail_observation, dtype=float)
+    e = check_rail_observation(rail_observation, band.n_channels, vehicle)
     f = band.f_hz
     source = input_model(input_spectrum)
     kernel = SpectrumModel(band, VehicleResponse(split, fitted, c, e, f, quantity),

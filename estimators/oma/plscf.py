@@ -42,7 +42,7 @@ from estimators.oma.stabilisation import (
     label_poles,
     split_poles,
 )
-from estimators.spectra import SpectralMatrix, half_spectrum_from_correlation
+from estimators.spectra import SpectralMatrix, check_channels, half_spectrum_from_correlation
 from railenv.errors import check_choice
 
 ROUTES = ("modulated", "lag_offset")
@@ -247,7 +247,8 @@ def plscf(spectra: SpectralMatrix, orders: Sequence[int], *, band_hz=None,
         raise EstimatorValueError(f"band_hz={band_hz!r} holds {int(keep.sum())} lines; need >= 8")
     f = f_all[keep]
     s = spectra.S[keep]
-    refs = list(range(s.shape[2])) if references is None else list(references)
+    refs = list(range(s.shape[2])) if references is None else \
+        check_channels("references", references, s.shape[2])
     s = s[:, :, refs]
     n_f, n_o, n_r = s.shape
     entries = s.reshape(n_f, n_o * n_r)

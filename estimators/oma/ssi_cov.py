@@ -22,7 +22,8 @@ from estimators.oma.stabilisation import (
     label_poles,
     split_poles,
 )
-from estimators.spectra import as_recording_array, correlation_matrix
+from estimators.spectra import as_recording_array, check_channels, correlation_matrix
+from railenv.errors import check_positive
 
 
 def ssi_cov(x: object, fs_hz: float, *, n_block_rows: int, orders: Sequence[int],
@@ -45,9 +46,16 @@ def ssi_cov(x: object, fs_hz: float, *, n_block_rows: int, orders: Sequence[int]
     """
     x = as_recording_array(x)
     n, n_ch = x.shape
-    if not isinstance(n_block_rows, int) or n_block_rows < 2:
+    fs_hz = check_positive("fs_hz", fs_hz)
+    if not isinstance(n_block_rows, int | np.integer) or isinstance(n_block_rows, bool) \
+            or n_block_rows < 2:
         raise EstimatorValueError(f"n_block_rows={n_block_rows!r} must be an integer >= 2")
-    refs = list(range(n_ch)) if references is None else list(references)
+    refs = list(range(n_ch)) if references is None else \
+        check_channels("references", references, n_ch)
+    try:
+        orders = [int(o) for o in orders]
+    except (TypeError, ValueError):
+        raise EstimatorValueError(f"orders={orders!r} must be a sequence of integers") from None
     i = n_block_rows
     if 2 * i >= n // 4:
         raise EstimatorValueError(f"n_block_rows={i} is too large for {n} samples")

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimators.errors import EstimatorValueError, check_observation
+from estimators.errors import EstimatorValueError, check_observation, check_rail_observation
 from estimators.spectra import SpectralMatrix
 from estimators.track.estimates import ProfilePSDEstimate
 from railenv.track.input_psd import input_structure_parts
@@ -59,7 +59,8 @@ def frf_inversion(spectra: SpectralMatrix, vehicle, speed_mps: float, observatio
     transfer = np.einsum("od,fdc->foc", c, vehicle.frf(fp, quantity))  # (n_f, n_ch, n_c)
     if rail_observation is not None:
         power = {"displacement": 0, "velocity": 1, "acceleration": 2}[quantity]
-        transfer = transfer + np.asarray(rail_observation)[None] * \
+        e = check_rail_observation(rail_observation, s.shape[1], vehicle)
+        transfer = transfer + e[None] * \
             ((2j * np.pi * fp) ** power)[:, None, None]
     two_rails = any(ct.rail != "centre" for ct in vehicle.contacts)
     same, cross = input_structure_parts(vehicle, speed_mps, fp)

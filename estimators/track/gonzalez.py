@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimators.errors import EstimatorValueError
+from estimators.errors import EstimatorValueError, check_observation, check_rail_observation
 from estimators.spectra import SpectralMatrix
 from estimators.track.estimates import ProfilePSDEstimate
 from railenv.track.input_psd import input_structure
@@ -103,6 +103,8 @@ def gonzalez_model_calibration(f_hz, vehicle, speed_mps: float, observation: np.
         L/R coherence model of two-rail vehicles.
     """
     f = np.asarray(f_hz, dtype=float)
+    observation = check_observation(observation, np.shape(observation)[0], vehicle)
+    rail_observation = check_rail_observation(rail_observation, observation.shape[0], vehicle)
     fp = np.where(f > 0, f, 1e-6)
     w = 2 * np.pi * fp
     h = -(w**2)[:, None, None] * (np.einsum("od,fdc->foc", observation,

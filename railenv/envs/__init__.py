@@ -6,6 +6,7 @@ does ``gymnasium.make("railenv.envs:railenv/SensorLayout-v0")`` with nothing imp
 """
 
 from railenv._registration import register_envs
+from railenv.envs.base import sample_masked
 from railenv.envs.evaluate import (
     Evaluation,
     EvaluationSummary,
@@ -30,6 +31,7 @@ __all__ = [
     "evaluate_batch",
     "evaluate_on",
     "realise",
+    "sample_masked",
 ]
 
 register_envs()

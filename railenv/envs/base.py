@@ -30,9 +30,10 @@ class _MaskedSampling:
     """Mixin: ``sample()`` without a mask draws from the env's current ``action_masks()``.
 
     Random agents and checkers that call ``action_space.sample()`` (Gymnasium's and SB3's
-    env checkers, ``gymnasium.make_vec`` smoke runs) then act validly, while a masked action
-    given to ``step`` still raises. The env is held by a weak reference, dropped when the
-    space is pickled (a pickled copy samples unmasked, like the plain space).
+    env checkers) then act validly, while a masked action given to ``step`` still raises. The
+    env is held by a weak reference; ``copy.deepcopy(env)`` re-attaches the copy's space to
+    the copy; a pickled space samples unmasked, like the plain one. Vector envs batch the
+    space into one that cannot see the masks: sample them with :func:`sample_masked`.
     """
 
     _env_ref = None
@@ -76,6 +77,21 @@ class MaskedMultiDiscrete(_MaskedSampling, spaces.MultiDiscrete):
 
 class RailenvBase(gym.Env):
     """Scenario sampling, candidate sites and the terminal evaluation shared by the envs."""
+
+    def __deepcopy__(self, memo):
+        """A deep copy whose action space samples under the *copy's* mask (the space holds a
+        weak reference to its env, which a plain deep copy would keep pointing at the
+        original)."""
+        import copy
+
+        clone = type(self).__new__(type(self))
+        memo[id(self)] = clone
+        for key, value in self.__dict__.items():
+            clone.__dict__[key] = copy.deepcopy(value, memo)
+        space = clone.__dict__.get("action_space")
+        if isinstance(space, _MaskedSampling):
+            space.attach(clone)
+        return clone
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array", "ansi"], "render_fps": 4}
 
@@ -168,13 +184,40 @@ class RailenvBase(gym.Env):
         return rendering.rgb_array(self.vehicle, self.site_names, placed, self.last_evaluation)
 
 
+def sample_masked(space, action_mask) -> np.ndarray | int:
+    """A random valid action under ``action_mask`` (``info["action_mask"]``).
+
+    ``space`` is an env's action space (a 1-D mask) or a vector env's
+    ``single_action_space`` with the stacked masks of its envs (2-D): Gymnasium batches a
+    ``Discrete`` into a ``MultiDiscrete`` and a ``MultiDiscrete`` into a ``Box``, which cannot
+    know the masks, so vector users sample through this (one draw per env from ``space``'s
+    generator)."""
+    masks = np.asarray(action_mask).astype(np.int8)
+    if masks.ndim == 2:
+        return np.stack([np.asarray(sample_masked(space, m)) for m in masks])
+    if isinstance(space, spaces.Discrete):
+        return int(space.sample(mask=masks))
+    bounds = np.cumsum([0, *space.nvec.tolist()])
+    return space.sample(mask=tuple(masks[a:b] for a, b in itertools.pairwise(bounds)))
+
+
+def as_integer_action(action, high: int) -> int:
+    """A discrete action as an int, or our error: integers and integer-valued 0-d or 1-element
+    arrays are accepted; floats (1.5 would be cut to 1), strings, None are not."""
+    value = action
+    if isinstance(value, np.ndarray) and value.size == 1 and value.ndim <= 1:
+        value = value.reshape(()).item() if np.issubdtype(value.dtype, np.integer) else value
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise RailenvValueError(
+            f"action={action!r} must be an integer in 0..{high} (got {type(action).__name__})")
+    return int(value)
+
+
 def check_placement(action, placed: np.ndarray, site_names, n_placed: int, min_sensors: int,
                     budget: int) -> None:
     """Raise ValueError naming the site (or "stop") when a placement action is masked out."""
     n_sites = len(site_names)
-    if not (isinstance(action, int | np.integer) or (np.ndim(action) == 0)):
-        raise RailenvValueError(f"action={action!r} must be an integer in 0..{n_sites}")
-    a = int(action)
+    a = as_integer_action(action, n_sites)
     if not 0 <= a <= n_sites:
         raise RailenvValueError(f"action={a} is outside 0..{n_sites} ({n_sites} = stop)")
     if a == n_sites:

@@ -7,7 +7,13 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
-from railenv.envs.base import MaskedDiscrete, RailenvBase, check_placement, placement_mask
+from railenv.envs.base import (
+    MaskedDiscrete,
+    RailenvBase,
+    as_integer_action,
+    check_placement,
+    placement_mask,
+)
 from railenv.envs.processing import PROCESSING_FIELDS, PROCESSING_OPTIONS, ProcessingConfig
 from railenv.envs.processing_design import check_processing_choice, processing_mask
 from railenv.errors import RailenvValueError
@@ -134,10 +140,8 @@ class LayoutDesignEnv(RailenvBase):
 
     def step(self, action):
         self._check_running()
-        if np.ndim(action) != 0:
-            raise RailenvValueError(f"action={action!r} must be a single integer")
-        a = int(action)
         n = len(self.site_names)
+        a = as_integer_action(action, n + N_OPTIONS)
         if not 0 <= a < n + 1 + N_OPTIONS:
             raise RailenvValueError(f"action={a} is outside 0..{n + N_OPTIONS}")
         info: dict = {}

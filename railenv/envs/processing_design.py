@@ -132,11 +132,17 @@ class ProcessingDesignEnv(RailenvBase):
 
     def step(self, action):
         self._check_running()
-        action = np.asarray(action).ravel()
-        if action.size != len(PROCESSING_FIELDS):
+        raw = action
+        try:
+            action = np.asarray(action)
+        except (TypeError, ValueError):
+            raise RailenvValueError(f"action={raw!r} must be an integer array") from None
+        if action.shape != (len(PROCESSING_FIELDS),) or \
+                not np.issubdtype(action.dtype, np.integer):
             raise RailenvValueError(
-                f"action has {action.size} entries; expected {len(PROCESSING_FIELDS)} "
-                f"({', '.join(PROCESSING_FIELDS)})")
+                f"action={raw!r} must be an integer array of shape ({len(PROCESSING_FIELDS)},) "
+                f"({', '.join(PROCESSING_FIELDS)}), got shape {action.shape} of "
+                f"{action.dtype}")
         for name, index in zip(PROCESSING_FIELDS, action, strict=True):
             check_processing_choice(name, int(index), self._masks[name])
         processing = ProcessingConfig.from_action(

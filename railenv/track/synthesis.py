@@ -84,6 +84,10 @@ def synthesize(spectrum: TrackSpectrum, length_m: float, dx_m: float, *,
             f"(use dx_m < {0.5 / n_max:.4g} m)"
         )
     n_points = round(length / dx)
+    if n_points < 4:
+        raise RailenvValueError(
+            f"length_m={length_m!r} holds {n_points} step(s) of dx_m={dx_m!r}; the profile "
+            "needs at least 4")
     if n_min < 1.0 / (n_points * dx) * (1 - 1e-9):
         raise RailenvValueError(
             f"length_m={length_m!r} is too short for n_min={n_min!r} cycles/m: the lowest "
