@@ -33,8 +33,11 @@ def _say(args, text: str) -> None:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    import pandas as pd
+
     from experiments.compare import compare_layouts, summarise, wide_summary
     from experiments.runs import (
+        Interrupted,
         markdown_table,
         parse_layouts,
         run_folder,
@@ -53,22 +56,37 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         processing = ProcessingConfig.default_for(config.vehicle, fs_hz=float(config.fs_hz),
                                                   track_estimator="learned",
                                                   learned_model=str(args.learned_model))
-    per_seed = compare_layouts(layouts, config, seeds, workers=args.workers,
-                               progress=not args.quiet, processing=processing)
+    partial = None
+    try:
+        per_seed = compare_layouts(layouts, config, seeds, workers=args.workers,
+                                   progress=not args.quiet, processing=processing)
+    except Interrupted as stop:
+        per_seed = pd.DataFrame([row for rows in stop.results for row in rows])
+        partial = f"{len(stop.results)} of {stop.total} scenarios"
+        if per_seed.empty:
+            print("railenv compare: interrupted before any scenario finished; nothing "
+                  "written", file=sys.stderr)
+            return 130
     summary = summarise(per_seed)
     table = wide_summary(summary)
     files = write_table(per_seed, folder, "per_scenario") + write_table(summary, folder,
                                                                           "summary")
     md = folder / "summary.md"
+    mark = f"**PARTIAL: interrupted, {partial} finished.**\n\n" if partial else ""
     md.write_text(
-        f"# railenv compare\n\nVehicle {config.vehicle.name}, {len(seeds)} scenarios "
-        f"(seed {args.seed}), mean ± half-width of the 95 % interval.\n\n"
-        + markdown_table(table) + "\n\n`track_bands_within_tolerance` is the share of EN 13848 "
+        f"# railenv compare\n\n{mark}Vehicle {config.vehicle.name}, "
+        f"{per_seed['seed'].nunique()} scenarios (seed {args.seed}), mean ± half-width of the "
+        f"95 % interval.\n\n" + markdown_table(table)
+        + "\n\n`track_bands_within_tolerance` is the share of EN 13848 "
         "(longitudinal level D1-D3) bands passed.\n", encoding="utf-8")
-    _say(args, table.to_string(index=False))
-    _say(args, f"run folder: {folder.resolve()}")
     for path in [*files, md]:
         logger.info("wrote %s", path)
+    if partial:
+        print(f"railenv compare: interrupted: wrote the {partial} finished to {folder} "
+              "(marked partial)", file=sys.stderr)
+        return 130
+    _say(args, table.to_string(index=False))
+    _say(args, f"run folder: {folder.resolve()}")
     return 0
 
 
@@ -275,7 +293,7 @@ def _robustness_truths() -> tuple[str, ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from railenv.errors import RailenvValueError
+    from railenv.errors import RailenvError
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -283,9 +301,12 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)
-    except (RailenvValueError, ValueError, FileNotFoundError) as error:
+    except (RailenvError, ValueError, FileNotFoundError) as error:
         print(f"railenv {args.command}: error: {str(error).splitlines()[0]}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"railenv {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

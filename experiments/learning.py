@@ -42,11 +42,12 @@ def _families(text: str | None):
 
 def train_command(args) -> None:
     from estimators.learned.dataset import DatasetSpec
-    from estimators.learned.models import TrainConfig, train
+    from estimators.learned.models import TrainConfig, check_device, train
     from railenv.envs.datasets import generate_cached
     from railenv.envs.scenario import ENV_SCENARIO_DEFAULTS, resolve_vehicle
     from railenv.sensors import Layout
 
+    check_device(args.device)  # before generating the data, not after
     folder = run_folder(args.out, "train-estimator")
     vehicle = resolve_vehicle(args.vehicle)
     sites = Layout.preset(args.layout, vehicle).sites

@@ -161,6 +161,9 @@ _WORKER: dict = {}
 
 
 def _init_worker(config, seeds, processing, score) -> None:
+    from experiments.runs import worker_setup
+
+    worker_setup()  # Ctrl-C to the parent only; die with the parent
     _WORKER.update(scenarios=[realise(config, s) for s in seeds], processing=processing,
                    score=score)
 

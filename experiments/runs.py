@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,14 @@ logger = logging.getLogger(__name__)
 def run_folder(out: Path, command: str) -> Path:
     """``out/command`` (created); the commands overwrite the files they write there."""
     folder = Path(out) / command
-    folder.mkdir(parents=True, exist_ok=True)
+    for parent in (Path(out), folder):
+        if parent.exists() and not parent.is_dir():
+            raise RailenvValueError(f"--out {out}: {parent} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise RailenvValueError(f"--out {out}: cannot create {folder} ({error.strerror})") \
+            from None
     return folder
 
 
@@ -82,22 +88,54 @@ def markdown_table(table: pd.DataFrame, float_format: str = "{:.4g}") -> str:
     return "\n".join([header, rule, *rows])
 
 
+class Interrupted(Exception):  # noqa: N818 - it is not an error: the user stopped the run
+    """Ctrl-C stopped :func:`map_in_order`: ``results`` holds the tasks finished before it,
+    in order (``total`` tasks were asked for)."""
+
+    def __init__(self, results: list, total: int) -> None:
+        super().__init__(f"interrupted after {len(results)} of {total} tasks")
+        self.results, self.total = results, total
+
+
+def worker_setup() -> None:
+    """Pool workers leave Ctrl-C to the parent and die with it (Linux: PR_SET_PDEATHSIG),
+    so a killed command leaves nothing computing."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: workers end when their queue closes
+        pass
+
+
 def map_in_order(function: Callable, tasks: Sequence, *, workers: int = 1,
                  progress: bool = True, desc: str = "scenarios") -> list:
     """``[function(t) for t in tasks]``, in ``workers`` processes when > 1 (the result, in
-    task order, does not depend on the number), with a progress bar."""
+    task order, does not depend on the number), with a progress bar. Ctrl-C terminates the
+    workers and raises :class:`Interrupted` with the finished results."""
+    import multiprocessing
+
     from tqdm import tqdm
 
     bar = tqdm(total=len(tasks), desc=desc, disable=not progress, unit="scenario")
-    results = []
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for result in pool.map(function, tasks):
-                results.append(result)
-                bar.update()
-    else:
-        for task in tasks:
-            results.append(function(task))
+    results: list = []
+    pool = multiprocessing.Pool(workers, initializer=worker_setup) if workers > 1 else None
+    try:
+        iterator = pool.imap(function, tasks) if pool else map(function, tasks)
+        for result in iterator:
+            results.append(result)
             bar.update()
-    bar.close()
+    except KeyboardInterrupt:
+        if pool:
+            pool.terminate()
+        raise Interrupted(results, len(tasks)) from None
+    finally:
+        bar.close()
+        if pool:
+            pool.close()
+            pool.join()
     return results

@@ -53,6 +53,24 @@ class TrainConfig:
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise EstimatorValueError(f"TrainConfig.{name} must be an int >= 1")
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        check_device(self.device)
+
+
+def check_device(device: str) -> str:
+    """``device`` if torch can use it here ("cpu", or "cuda[:i]" with a visible GPU), else
+    our error naming the devices this machine has."""
+    available = ["cpu"] + [f"cuda:{i}" for i in range(torch.cuda.device_count())]
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise EstimatorValueError(
+            f"device={device!r} is not a torch device; this machine has {available}") from None
+    if parsed.type == "cuda" and not torch.cuda.is_available():
+        raise EstimatorValueError(
+            f"device={device!r}: no CUDA device is available here; use one of {available}")
+    if parsed.type not in ("cpu", "cuda"):
+        raise EstimatorValueError(f"device={device!r} is not supported; use one of {available}")
+    return device
 
 
 def _mlp(n_in: int, hidden: tuple, n_out: int) -> nn.Sequential:
@@ -168,17 +186,47 @@ class LearnedEstimator:
 def load(folder: Path) -> LearnedEstimator:
     """Rebuild an estimator saved by :meth:`LearnedEstimator.save`."""
     folder = Path(folder)
-    if not (folder / "config.json").exists():
+    config_path, weights_path = folder / "config.json", folder / "model.pt"
+    if not config_path.exists():
         raise EstimatorValueError(f"{folder} has no config.json: not a saved estimator")
-    config = json.loads((folder / "config.json").read_text(encoding="utf-8"))
-    train = TrainConfig(**{**config["train"], "hidden": tuple(config["train"]["hidden"])})
-    model = _mlp(config["n_features"], train.hidden, config["n_outputs"]).to(train.device)
-    model.load_state_dict(torch.load(folder / "model.pt", map_location=train.device,
-                                     weights_only=True))
-    return LearnedEstimator(model, train, DatasetSpec.from_json(config["spec"]),
-                            np.array(config["x_mean"]), np.array(config["x_std"]),
-                            np.array(config["y_mean"]), np.array(config["y_std"]),
-                            tuple(config["rails"]), tuple(config["classes"]),
+    try:
+        config = json.loads(config_path.read_text(encoding="utf-8"))
+        train = TrainConfig(**{**config["train"], "hidden": tuple(config["train"]["hidden"])})
+        spec = DatasetSpec.from_json(config["spec"])
+        stats = {k: np.asarray(config[k], dtype=float)
+                 for k in ("x_mean", "x_std", "y_mean", "y_std")}
+        n_features, n_outputs = int(config["n_features"]), int(config["n_outputs"])
+        rails, classes = tuple(config["rails"]), tuple(config["classes"])
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as error:
+        if isinstance(error, EstimatorValueError):
+            raise
+        raise EstimatorValueError(f"{config_path}: damaged estimator config "
+                                  f"({type(error).__name__}: {error})") from None
+    for name, values in stats.items():
+        if not np.all(np.isfinite(values)):
+            raise EstimatorValueError(f"{config_path}: {name} is not finite")
+    for name in ("x_std", "y_std"):
+        if np.any(stats[name] <= 0):
+            raise EstimatorValueError(
+                f"{config_path}: {name} has zero or negative entries: a standardisation "
+                "without variance cannot be inverted (retrain with more varied data)")
+    if stats["x_mean"].size != n_features or stats["x_std"].size != n_features:
+        raise EstimatorValueError(
+            f"{config_path}: x_mean/x_std have {stats['x_mean'].size}/{stats['x_std'].size} "
+            f"entries for n_features={n_features}")
+    if not weights_path.exists():
+        raise EstimatorValueError(f"{folder} has no model.pt: not a saved estimator")
+    model = _mlp(n_features, train.hidden, n_outputs).to(train.device)
+    try:
+        state = torch.load(weights_path, map_location=train.device, weights_only=True)
+        model.load_state_dict(state)
+    except Exception as error:  # torch raises RuntimeError, EOFError, UnpicklingError, ...
+        raise EstimatorValueError(f"{weights_path}: damaged or mismatched weights "
+                                  f"({type(error).__name__}: "
+                                  f"{str(error).splitlines()[0] if str(error) else ''})"
+                                  ) from None
+    return LearnedEstimator(model, train, spec, stats["x_mean"], stats["x_std"],
+                            stats["y_mean"], stats["y_std"], rails, classes,
                             config.get("history", {}))
 
 
