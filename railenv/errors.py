@@ -60,10 +60,29 @@ def check_nonnegative(name: str, value: float) -> float:
     return number
 
 
+def check_in_range(name: str, value: object, low: float, high: float, *,
+                   integer: bool = False) -> float | int:
+    """``value`` as a float (an int with ``integer``) within [low, high], or raise naming the
+    parameter, the value and the range."""
+    kind = "an integer" if integer else "a number"
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise RailenvTypeError(f"{name}={value!r} must be {kind} in [{low}, {high}]")
+    if integer and not (isinstance(value, int | np.integer) or float(value).is_integer()):
+        raise RailenvTypeError(f"{name}={value!r} must be {kind} in [{low}, {high}]")
+    number = int(value) if integer else float(value)
+    if not (math.isfinite(float(number)) and low <= number <= high):
+        raise RailenvValueError(f"{name}={value!r} must be {kind} in [{low}, {high}]")
+    return number
+
+
 def check_choice(name: str, value: object, allowed: Iterable[object]) -> object:
     """Return ``value`` if it is one of ``allowed``, else raise listing the allowed values."""
     allowed = tuple(allowed)
-    if value not in allowed:
+    try:
+        found = any(value == a and type(value) is not bool for a in allowed)
+    except (TypeError, ValueError):  # arrays and other values without a plain ==
+        found = False
+    if not found:
         raise RailenvValueError(f"{name}={value!r} is not allowed; choose one of {allowed}")
     return value
 
@@ -96,8 +115,14 @@ def as_finite_array(name: str, value: object, *, ndim: int | None = None,
                     dtype: type = float) -> np.ndarray:
     """Convert to an array of ``dtype`` and check it is finite with ``ndim`` dimensions."""
     try:
-        array = np.asarray(value, dtype=dtype)
-    except (TypeError, ValueError):
+        raw = np.asarray(value)
+        if np.iscomplexobj(raw) and not np.issubdtype(np.dtype(dtype), np.complexfloating):
+            raise RailenvTypeError(
+                f"{name} is complex ({raw.dtype}); real numbers are expected")
+        array = np.asarray(raw, dtype=dtype)
+    except (TypeError, ValueError) as error:
+        if isinstance(error, RailenvError):
+            raise
         raise RailenvTypeError(f"{name} must be array-like of numbers, got {value!r}") from None
     if ndim is not None and array.ndim != ndim:
         raise RailenvValueError(

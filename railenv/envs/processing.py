@@ -11,7 +11,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from railenv.errors import RailenvValueError, check_dataclass_keys
+from railenv.errors import (
+    RailenvTypeError,
+    RailenvValueError,
+    check_choice,
+    check_dataclass_keys,
+    check_in_range,
+)
 
 OMA_METHODS = ("model_update", "ssi_cov", "plscf_classic", "plscf_correlated",
                "plscf_lag_offset")
@@ -112,37 +118,24 @@ class ProcessingConfig:
                               ("oma_method", OMA_METHODS), ("track_estimator", TRACK_ESTIMATORS),
                               ("vehicle_parameters", VEHICLE_PARAMETERS),
                               ("input_spectrum", INPUT_SPECTRA), ("coherence", COHERENCE_MODELS)):
-            if getattr(self, name) not in allowed:
-                raise RailenvValueError(
-                    f"ProcessingConfig.{name}={getattr(self, name)!r}; allowed: "
-                    f"{', '.join(allowed)}")
-        if not (isinstance(self.segment_length, int | np.integer) and self.segment_length >= 64):
-            raise RailenvValueError(
-                f"ProcessingConfig.segment_length={self.segment_length!r} must be an int >= 64")
-        if not 0 <= self.overlap <= 0.9:
-            raise RailenvValueError(f"ProcessingConfig.overlap={self.overlap!r}: allowed 0..0.9")
-        if not 0 <= self.exp_window <= 10:
-            raise RailenvValueError(
-                f"ProcessingConfig.exp_window={self.exp_window!r}: allowed 0..10")
-        if not (isinstance(self.max_order, int | np.integer) and 4 <= self.max_order <= 120):
-            raise RailenvValueError(
-                f"ProcessingConfig.max_order={self.max_order!r} must be an int in 4..120")
-        if not 1 <= self.band_max_hz <= 1000:
-            raise RailenvValueError(
-                f"ProcessingConfig.band_max_hz={self.band_max_hz!r}: allowed 1..1000 Hz")
+            check_choice(f"ProcessingConfig.{name}", getattr(self, name), allowed)
+        check_in_range("ProcessingConfig.segment_length", self.segment_length, 64, 2**20,
+                       integer=True)
+        check_in_range("ProcessingConfig.overlap", self.overlap, 0.0, 0.9)
+        check_in_range("ProcessingConfig.exp_window", self.exp_window, 0.0, 10.0)
+        check_in_range("ProcessingConfig.max_order", self.max_order, 4, 120, integer=True)
+        check_in_range("ProcessingConfig.band_max_hz", self.band_max_hz, 1.0, 1000.0)
+        check_in_range("ProcessingConfig.decimation", self.decimation, 1, 16, integer=True)
+        check_in_range("ProcessingConfig.prior_scatter", self.prior_scatter, 0.0, 1.0)
+        check_in_range("ProcessingConfig.n_references", self.n_references, 1, 64, integer=True)
         if self.track_estimator == "learned" and not self.learned_model:
             raise RailenvValueError(
                 "ProcessingConfig.track_estimator='learned' needs learned_model (the folder "
                 "written by `railenv train-estimator`)")
-        if not 0 <= self.prior_scatter <= 1:
-            raise RailenvValueError(
-                f"ProcessingConfig.prior_scatter={self.prior_scatter!r}: allowed 0..1")
-        if not (isinstance(self.n_references, int | np.integer) and 1 <= self.n_references <= 64):
-            raise RailenvValueError(
-                f"ProcessingConfig.n_references={self.n_references!r} must be an int in 1..64")
-        if not (isinstance(self.decimation, int | np.integer) and 1 <= self.decimation <= 16):
-            raise RailenvValueError(
-                f"ProcessingConfig.decimation={self.decimation!r} must be an int in 1..16")
+        if self.learned_model is not None and not isinstance(self.learned_model, str):
+            raise RailenvTypeError(
+                f"ProcessingConfig.learned_model={self.learned_model!r} must be a folder path "
+                "(str) or None")
 
     @classmethod
     def from_dict(cls, values: dict) -> ProcessingConfig:

@@ -28,6 +28,7 @@ from railenv.errors import (
     RailenvValueError,
     check_choice,
     check_dataclass_keys,
+    check_in_range,
 )
 from railenv.faults import ClippingFault, DropoutFault, GainFault, OffsetFault, SpikeFault
 from railenv.sensors import COST_CLASSES, candidate_sites
@@ -112,11 +113,10 @@ def _preset(name: str) -> VehicleModel:
 
 
 def _check_range(name: str, value, lo: float, hi: float) -> tuple[float, float]:
-    try:
-        a, b = (float(value), float(value)) if np.isscalar(value) else map(float, value)
-    except (TypeError, ValueError):
-        raise RailenvValueError(f"{name}={value!r} must be a number or a (min, max) pair") \
-            from None
+    pair = (value, value) if isinstance(value, int | float | np.number) else value
+    if not isinstance(pair, tuple | list) or len(pair) != 2:
+        raise RailenvValueError(f"{name}={value!r} must be a number or a (min, max) pair")
+    a, b = (check_in_range(name, v, lo, hi) for v in pair)
     if not (lo <= a <= b <= hi):
         raise RailenvValueError(f"{name}={value!r} must satisfy {lo} <= min <= max <= {hi}")
     return a, b
@@ -186,22 +186,19 @@ class ScenarioConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "vehicle", resolve_vehicle(self.vehicle))
         scatter = self.parameter_scatter
-        if np.isscalar(scatter):
-            scatter = {g: float(scatter) for g in PARAMETER_GROUPS}
         if not isinstance(scatter, dict):
-            raise RailenvValueError(
-                f"parameter_scatter={scatter!r} must be a float or a dict group -> std")
+            value = check_in_range("parameter_scatter", scatter, 0.0, 0.5)
+            scatter = dict.fromkeys(PARAMETER_GROUPS, value)
+        for group, sigma in scatter.items():
+            check_in_range(f"parameter_scatter[{group!r}]", sigma, 0.0, 0.5)
         scatter_factors(scatter, np.random.default_rng(0))  # validates names and ranges
         object.__setattr__(self, "parameter_scatter", dict(scatter))
         object.__setattr__(self, "speed_mps", _check_range("speed_mps", self.speed_mps, 1, 100))
         object.__setattr__(self, "snr_db", _check_range("snr_db", self.snr_db, -10, 80))
         check_choice("speed_profile", self.speed_profile, SPEED_PROFILES)
-        if not 0 <= float(self.ramp_fraction) <= 0.5:
-            raise RailenvValueError(f"ramp_fraction={self.ramp_fraction!r} must be in [0, 0.5]")
+        check_in_range("ramp_fraction", self.ramp_fraction, 0.0, 0.5)
         check_choice("scatter_kind", self.scatter_kind, SCATTER_KINDS)
-        if not 0 <= float(self.body_com_offset_m) <= 1:
-            raise RailenvValueError(
-                f"body_com_offset_m={self.body_com_offset_m!r} must be in [0, 1] m")
+        check_in_range("body_com_offset_m", self.body_com_offset_m, 0.0, 1.0)
         family, classes = track_families.resolve(self.profile_family, self.profile_classes)
         object.__setattr__(self, "_classes_by_family", classes)
         if isinstance(family, list):
@@ -210,10 +207,8 @@ class ScenarioConfig:
             classes = next(iter(classes.values()))
         object.__setattr__(self, "profile_classes", classes or None)
         check_choice("coherence", self.coherence, COHERENCE_MODELS)
-        if not 10 <= float(self.duration_s) <= 3600:
-            raise RailenvValueError(f"duration_s={self.duration_s!r} must be in [10, 3600] s")
-        if not 20 <= float(self.fs_hz) <= 2000:
-            raise RailenvValueError(f"fs_hz={self.fs_hz!r} must be in [20, 2000] Hz")
+        check_in_range("duration_s", self.duration_s, 10.0, 3600.0)
+        check_in_range("fs_hz", self.fs_hz, 20.0, 2000.0)
         probabilities = self.fault_probabilities
         if not isinstance(probabilities, dict):
             raise RailenvValueError("fault_probabilities must be a dict kind -> {class: p}")
@@ -224,9 +219,7 @@ class ScenarioConfig:
                     f"fault_probabilities[{kind!r}] must be a dict site class -> probability")
             for cls, p in per_class.items():
                 check_choice(f"fault_probabilities[{kind!r}] site class", cls, COST_CLASSES)
-                if not 0 <= float(p) <= 1:
-                    raise RailenvValueError(
-                        f"fault_probabilities[{kind!r}][{cls!r}]={p!r} must be in [0, 1]")
+                check_in_range(f"fault_probabilities[{kind!r}][{cls!r}]", p, 0.0, 1.0)
         object.__setattr__(self, "_cache", OrderedDict())
 
     def __getstate__(self) -> dict:

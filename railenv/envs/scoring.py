@@ -37,9 +37,15 @@ import numpy as np
 import pandas as pd
 
 from estimators.track import ALL_RAILS
-from railenv.errors import RailenvValueError, check_dataclass_keys
+from railenv.errors import (
+    RailenvTypeError,
+    RailenvValueError,
+    check_choice,
+    check_dataclass_keys,
+    check_in_range,
+)
 from railenv.sensors import COST_CLASSES
-from railenv.standards.en13848 import BANDS, TOLERANCES, compare
+from railenv.standards.en13848 import TOLERANCES, compare
 
 MODAL_TERMS = ("identified_fraction", "mac", "frequency", "damping")
 TRACK_TERMS = ("bands_within_tolerance", "band_rms", "class_correct")
@@ -87,37 +93,41 @@ class ScoreConfig:
 
     def __post_init__(self) -> None:
         for name in ("weight_modal", "weight_track"):
-            if not getattr(self, name) >= 0:
-                raise RailenvValueError(f"ScoreConfig.{name}={getattr(self, name)!r} must be >= 0")
+            check_in_range(f"ScoreConfig.{name}", getattr(self, name), 0.0, 1e6)
         for name, terms in (("modal_weights", MODAL_TERMS), ("track_weights", TRACK_TERMS)):
-            weights = dict(getattr(self, name))
+            weights = getattr(self, name)
+            if not isinstance(weights, dict):
+                raise RailenvTypeError(
+                    f"ScoreConfig.{name}={weights!r} must be a dict term -> weight ({terms})")
             unknown = [k for k in weights if k not in terms]
             if unknown:
                 raise RailenvValueError(
                     f"ScoreConfig.{name} has unknown term(s) {unknown}; terms: {terms}")
-            if any(not w >= 0 for w in weights.values()) or sum(weights.values()) <= 0:
+            for k, w in weights.items():
+                check_in_range(f"ScoreConfig.{name}[{k!r}]", w, 0.0, 1e6)
+            if sum(weights.values()) <= 0:
                 raise RailenvValueError(
                     f"ScoreConfig.{name}={weights!r}: weights must be >= 0, not all 0")
             object.__setattr__(self, name, {t: float(weights.get(t, 0.0)) for t in terms})
         for name in ("target_max_hz", "frequency_error_cap", "damping_error_cap",
                      "band_rms_error_cap", "max_pair_df"):
-            if not getattr(self, name) > 0:
-                raise RailenvValueError(f"ScoreConfig.{name}={getattr(self, name)!r} must be > 0")
-        if not 0 <= self.min_mac <= 1:
-            raise RailenvValueError(f"ScoreConfig.min_mac={self.min_mac!r} must be in [0, 1]")
+            value = check_in_range(f"ScoreConfig.{name}", getattr(self, name), 0.0, 1e6)
+            if value <= 0:
+                raise RailenvValueError(f"ScoreConfig.{name}={value!r} must be > 0")
+        check_in_range("ScoreConfig.min_mac", self.min_mac, 0.0, 1.0)
+        if isinstance(self.bands, str) or not isinstance(self.bands, tuple | list):
+            raise RailenvTypeError(
+                f"ScoreConfig.bands={self.bands!r} must be a tuple of band names (D1, D2, D3)")
         for band in self.bands:
-            if band not in BANDS["longitudinal_level"] or band == "D0":
-                raise RailenvValueError(
-                    f"ScoreConfig.bands entry {band!r}; allowed: D1, D2, D3 (D0 has no "
-                    "tolerance in EN 13848)")
-        if self.tolerance not in TOLERANCES:
-            raise RailenvValueError(
-                f"ScoreConfig.tolerance={self.tolerance!r}; allowed: {', '.join(TOLERANCES)}")
-        unknown = [k for k in self.sensor_cost if k not in COST_CLASSES]
-        if unknown or any(not c >= 0 for c in self.sensor_cost.values()):
-            raise RailenvValueError(
-                f"ScoreConfig.sensor_cost={self.sensor_cost!r}: keys among {COST_CLASSES}, "
-                "costs >= 0")
+            check_choice("ScoreConfig.bands entry", band, ("D1", "D2", "D3"))
+        check_choice("ScoreConfig.tolerance", self.tolerance, tuple(TOLERANCES))
+        if not isinstance(self.sensor_cost, dict):
+            raise RailenvTypeError(
+                f"ScoreConfig.sensor_cost={self.sensor_cost!r} must be a dict site class -> "
+                f"cost ({COST_CLASSES})")
+        for cls, cost in self.sensor_cost.items():
+            check_choice("ScoreConfig.sensor_cost site class", cls, COST_CLASSES)
+            check_in_range(f"ScoreConfig.sensor_cost[{cls!r}]", cost, 0.0, 1e6)
         object.__setattr__(self, "bands", tuple(self.bands))
 
     @classmethod

@@ -79,8 +79,16 @@ def resolve(family, classes) -> tuple[object, dict]:
         if unknown:
             raise RailenvValueError(
                 f"profile_classes names families {unknown} not in the mix {families}")
-        table = {f: tuple(classes.get(f, DEFAULT_CLASSES[f])) for f in families}
+        table = {f: classes.get(f, DEFAULT_CLASSES[f]) for f in families}
+        bad = {f: c for f, c in table.items() if not isinstance(c, tuple | list)}
+        if bad:
+            raise RailenvTypeError(f"profile_classes values must be tuples of classes: {bad}")
+        table = {f: tuple(c) for f, c in table.items()}
     else:
+        if isinstance(classes, str) or not isinstance(classes, tuple | list):
+            raise RailenvTypeError(
+                f"profile_classes={classes!r} must be a tuple of {family} classes, e.g. "
+                f"{DEFAULT_CLASSES[family]}")
         table = {family: tuple(classes)}
     for f, values in table.items():
         if not values:

@@ -22,7 +22,13 @@ from typing import ClassVar
 import numpy as np
 import scipy.integrate
 
-from railenv.errors import RailenvValueError, check_choice, check_positive
+from railenv.errors import (
+    RailenvTypeError,
+    RailenvValueError,
+    as_finite_array,
+    check_choice,
+    check_positive,
+)
 
 #: ISO 8608 reference spatial frequency [cycles/m].
 ISO_N0 = 0.1
@@ -33,15 +39,23 @@ ISO_CLASSES = {c: 16e-6 * 4.0**k for k, c in enumerate("ABCDEFGH")}
 SUSSMAN_MATCH_BAND = (0.011, 2.83)
 
 
+#: Smallest spatial frequency the families accept [cycles/m] (wavelengths up to 10⁹ m; below,
+#: their power laws overflow).
+MIN_SPATIAL_FREQUENCY = 1e-9
+
+
 def as_spatial_frequency(n: object, name: str = "n") -> np.ndarray:
     """Validate spatial frequencies: finite and > 0 cycles/m (PSD families diverge at 0)."""
-    array = np.asarray(n, dtype=float)
+    raw = np.asarray(n)
+    if not np.issubdtype(raw.dtype, np.number) or np.iscomplexobj(raw):
+        raise RailenvTypeError(f"{name} must be real numbers [cycles/m], got {raw.dtype}")
+    array = raw.astype(float)
     if not np.all(np.isfinite(array)):
         raise RailenvValueError(f"{name} contains NaN or inf")
-    if np.any(array <= 0):
+    if np.any(array < MIN_SPATIAL_FREQUENCY):
         raise RailenvValueError(
-            f"{name} must be > 0 cycles/m (got minimum {array.min()!r}); track spectra are "
-            "defined for positive spatial frequencies"
+            f"{name} must be > 0 (at least {MIN_SPATIAL_FREQUENCY:g}; got minimum "
+            f"{array.min()!r}); track spectra are defined for positive spatial frequencies"
         )
     return array
 
@@ -259,7 +273,7 @@ class TabulatedSpectrum(TrackSpectrum):
 
     def __post_init__(self) -> None:
         n = as_spatial_frequency(self.n_cycles_per_m, "n_cycles_per_m").astype(float).ravel()
-        g = np.asarray(self.psd_m2_per_cycle_per_m, dtype=float).ravel()
+        g = as_finite_array("psd_m2_per_cycle_per_m", self.psd_m2_per_cycle_per_m).ravel()
         if n.size < 2 or g.shape != n.shape:
             raise RailenvValueError(
                 f"TabulatedSpectrum needs >= 2 points with matching shapes, got n {n.shape} "
