@@ -104,7 +104,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     folder = run_folder(args.out, "optimize")
     storage = args.storage or f"sqlite:///{(folder / 'study.db').resolve()}"
     if args.method.startswith("optuna"):
-        from experiments.optimize import check_storage
+        from experiments.studies import check_storage
 
         check_storage(storage)  # fail fast, before the scenarios are simulated
     objective = LayoutObjective(config, scenario_seeds(args.seed, args.scenarios),
@@ -127,15 +127,18 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
              f"Vehicle {config.vehicle.name}, {args.sensors} sensors, {args.scenarios} "
              f"scenarios (seed {args.seed}), budget {args.budget} evaluations.", "",
              f"* best score {result.score:.4f}: {', '.join(result.sites)}",
-             f"* distinct layouts evaluated in this run: {result.n_evaluations}",
+             f"* distinct layouts evaluated by this worker: {result.n_evaluations}",
+             *([f"* {result.message}"] if result.message else []),
              f"* time {elapsed:.1f} s"]
     if result.pareto is not None:
         files += write_table(result.pareto, folder, "pareto_front")
         lines += ["", "## Pareto front (accuracy without cost vs sensor cost)", "",
                   markdown_table(result.pareto)]
     (folder / "summary.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    if result.message:
+        _say(args, result.message)
     _say(args, f"best score {result.score:.4f} with {', '.join(result.sites)} "
-               f"({result.n_evaluations} evaluations, {elapsed:.1f} s)")
+               f"({result.n_evaluations} evaluations by this worker, {elapsed:.1f} s)")
     _say(args, f"run folder: {folder.resolve()}")
     for path in files:
         logger.info("wrote %s", path)

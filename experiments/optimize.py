@@ -24,6 +24,7 @@ from estimators.placement import (
     greedy_information,
     min_automac,
 )
+from experiments.studies import completed, open_study, run_study
 from railenv.envs import ProcessingConfig, ScenarioConfig, ScoreConfig, evaluate_on, realise
 from railenv.errors import RailenvValueError
 from railenv.sensors import Layout, candidate_sites
@@ -256,82 +257,53 @@ def _exhaustive(objective: LayoutObjective, k: int, bar, workers: int = 1) -> No
                 bar)
 
 
-_STORAGES: dict = {}
-
-
-def check_storage(storage: str):
-    """Open an Optuna storage URL once per process (reused afterwards); an unreachable one
-    raises a one-line ValueError."""
-    import optuna
-
-    if storage not in _STORAGES:
-        try:
-            _STORAGES[storage] = optuna.storages.get_storage(storage)
-        except Exception as error:  # sqlalchemy and drivers raise many kinds; name the URL
-            raise RailenvValueError(f"--storage {storage!r} is not usable: "
-                                    f"{type(error).__name__}: {error}".splitlines()[0]) from None
-    return _STORAGES[storage]
-
-
-def open_study(storage: str | None, name: str, directions: list[str], sampler):
-    """Create or load an Optuna study (in memory when ``storage`` is None). Trials a killed
-    run left RUNNING are marked FAIL (their results were never stored)."""
-    import optuna
-
-    backend = check_storage(storage) if storage is not None else None
-    study = optuna.create_study(storage=backend, study_name=name, directions=directions,
-                                sampler=sampler, load_if_exists=backend is not None)
-    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        study._storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
-    return study
-
-
 def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage: str,
-            study_name: str, workers: int, bar) -> object:
+            study_name: str, workers: int, bar) -> tuple:
+    """Run (or join) the Optuna study of ``method``; returns (study, why it stopped)."""
     import optuna
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     names = objective.site_names
     if method == "optuna-tpe":
         # k categorical slots; a repeated site is replaced by the next unused one (cyclic
         # catalogue order). On the reference problem this reached the exhaustive optimum in
         # 1,000 trials, where one weight per site (top-k) stalled at 81 %.
-        sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=50, multivariate=True)
-        study = open_study(storage, study_name, ["maximize"], sampler)
+        study = open_study(storage, study_name, ["maximize"], lambda s: optuna.samplers.
+                           TPESampler(seed=s, n_startup_trials=50, multivariate=True), seed)
 
-        def run(trial):
+        def suggest(trial) -> str:
             sites: list[str] = []
             for slot in range(k):
                 site = trial.suggest_categorical(f"slot{slot}", names)
                 start = names.index(site)
                 site = next(s for s in names[start:] + names[:start] if s not in sites)
                 sites.append(site)
-            terms = objective.terms(sites)
-            trial.set_user_attr("sites", ",".join(objective.canonical(sites)))
-            bar.update()
-            return float(terms["score"])
-    else:
-        sampler = optuna.samplers.NSGAIISampler(seed=seed, population_size=20)
-        study = open_study(storage, study_name, ["maximize", "minimize"], sampler)
+            return ",".join(objective.canonical(sites))
 
-        def run(trial):
+        def evaluate(key: str) -> float:
+            return float(objective.terms(key.split(","))["score"])
+    else:
+        study = open_study(storage, study_name, ["maximize", "minimize"],
+                           lambda s: optuna.samplers.NSGAIISampler(seed=s, population_size=20),
+                           seed)
+
+        def suggest(trial) -> str:
             sites = [s for s in names if trial.suggest_categorical(f"use_{s}", [0, 1])]
-            trial.set_user_attr("sites", ",".join(objective.canonical(sites)))
-            bar.update()
-            if not sites:
+            return ",".join(objective.canonical(sites))
+
+        def evaluate(key: str) -> tuple[float, float]:
+            if not key:
                 return 0.0, 0.0
-            terms = objective.terms(sites)
+            terms = objective.terms(key.split(","))
             return float(terms["score"] + terms["sensor_cost"]), float(terms["sensor_cost"])
 
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    remaining = max(objective.budget - len(done), 0)
-    # finished trials of an earlier (killed) run are in the study: count them, do not redo them
-    objective.budget = max(objective.budget - len(done), 0) + objective.n_evaluations
-    bar.update(len(done))
-    if remaining:
-        study.optimize(run, n_trials=remaining, n_jobs=workers,
-                       catch=(BudgetExhaustedError,))
-    return study
+    bar.update(min(len(completed(study)), objective.budget))
+    budget = objective.budget
+    objective.budget = 10**9  # the study enforces the budget across its workers
+    try:
+        why = run_study(study, suggest, evaluate, budget, progress=bar.update, n_jobs=workers)
+    finally:
+        objective.budget = budget
+    return study, why
 
 
 def _maskable_ppo(objective: LayoutObjective, k: int, seed: int, bar) -> None:
@@ -374,6 +346,8 @@ class SearchResult:
         The study of the Optuna methods.
     pareto : DataFrame or None
         NSGA-II's Pareto front (accuracy against sensor cost).
+    message : str
+        How an Optuna study ended (e.g. that it already had its budget of trials).
     """
 
     method: str
@@ -382,6 +356,7 @@ class SearchResult:
     n_evaluations: int
     study: object = None
     pareto: pd.DataFrame | None = None
+    message: str = ""
 
 
 def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed: int = 0,
@@ -399,6 +374,7 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
         raise RailenvValueError(f"--budget {objective.budget}: impossible budget, need >= 1")
     bar = tqdm(total=objective.budget, desc=method, disable=not progress, unit="eval")
     study = pareto = None
+    stopped = ""
     try:
         if method == "random":
             _random(objective, n_sensors, np.random.default_rng(seed), bar, workers)
@@ -414,8 +390,8 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
         elif method == "maskable-ppo":
             _maskable_ppo(objective, n_sensors, seed, bar)
         else:
-            study = _optuna(objective, method, n_sensors, seed, storage, study_name, workers,
-                            bar)
+            study, stopped = _optuna(objective, method, n_sensors, seed, storage, study_name,
+                                     workers, bar)
             if method == "optuna-nsga2":
                 pareto = pd.DataFrame([
                     {"trial": t.number, "sites": t.user_attrs.get("sites", ""),
@@ -427,12 +403,12 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
     finally:
         bar.close()
     sites, score = objective.best(None if method == "optuna-nsga2" else n_sensors)
-    return SearchResult(method, sites, score, objective.n_evaluations, study, pareto)
+    return SearchResult(method, sites, score, objective.n_evaluations, study, pareto, stopped)
 
 
 def _merge_study_history(objective: LayoutObjective, study) -> None:
-    """Trials finished by an earlier run are in the study but not in this process's
-    history: add them (sites and objective value) so the best layout counts them."""
+    """Trials finished by an earlier run or another worker are in the study but not in this
+    process's history: add them (sites and objective value) so the best layout counts them."""
     import optuna
 
     have = {row["sites"] for row in objective.history}
@@ -443,7 +419,7 @@ def _merge_study_history(objective: LayoutObjective, study) -> None:
         score = trial.values[0] - (trial.values[1] if len(trial.values) > 1 else 0.0)
         objective.history.append({"evaluation": len(objective.history) + 1, "sites": sites,
                                   "n_sensors": len(sites.split(",")), "score": score,
-                                  "from_earlier_run": True})
+                                  "from_study": True})
         have.add(sites)
 
 
