@@ -7,7 +7,8 @@ study in an RDB storage (SQLite file, PostgreSQL server), without a scheduler of
   budget of completed trials is reached. A worker that joins a finished study does nothing.
 * Dead workers are found by Optuna's heartbeat (every :data:`HEARTBEAT_S` s; a RUNNING trial
   without one for :data:`GRACE_S` s is failed) and ``RetryHeartbeatStaleTrialCallback``
-  retries its trial once. Nothing is marked failed on start-up: a RUNNING trial may belong to a live worker.
+  retries its trial once. Nothing is marked failed on start-up: a RUNNING trial may belong to
+  a live worker.
 * No layout is evaluated twice in a study: a trial whose layout another trial completed (or
   is evaluating) is pruned, with the known value reported, so samplers still learn from it.
   Each trial records its layout before it looks, so of two workers that draw the same layout
