@@ -144,6 +144,12 @@ def test_killed_optimize_resumes_its_study_without_losing_trials(tmp_path):
     assert len(done_after) == 30
     for number, record in done_before.items():
         assert done_after[number] == record
+    # the resumed run drew new candidates: no layout of the first run was evaluated again
+    import optuna
+
+    trials = optuna.load_study(study_name=name, storage=f"sqlite:///{db}").get_trials()
+    layouts = [t.user_attrs["sites"] for t in trials if t.state.name == "COMPLETE"]
+    assert len(set(layouts)) == 30
 
 
 def test_demo_small(tmp_path, capsys):
