@@ -59,6 +59,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     partial = None
     try:
         per_seed = compare_layouts(layouts, config, seeds, workers=args.workers,
+                                   scheduler=args.scheduler,
                                    progress=not args.quiet, processing=processing)
     except Interrupted as stop:
         per_seed = pd.DataFrame([row for rows in stop.results for row in rows])
@@ -112,9 +113,13 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
                                                              fs_hz=float(config.fs_hz)),
                                 ScoreConfig(), args.budget)
     start = time.perf_counter()
-    result = run_search(args.method, objective, args.sensors, seed=args.seed, storage=storage,
-                        study_name=_study_name(args), workers=args.workers,
-                        progress=not args.quiet)
+    from experiments.cluster import dask_client
+
+    batch = args.method in ("random", "greedy", "exhaustive")
+    with dask_client(args.scheduler if batch else None, args.workers if batch else 1) as client:
+        result = run_search(args.method, objective, args.sensors, seed=args.seed,
+                            storage=storage, study_name=_study_name(args),
+                            workers=args.workers, client=client, progress=not args.quiet)
     elapsed = time.perf_counter() - start
     history = [row for row in objective.history if row is not None]
     import pandas as pd
@@ -210,7 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
     scenario.add_argument("--snr", type=float, default=None,
                           help="sensor SNR [dB] (default: the env range 10-30 dB)")
     scenario.add_argument("--workers", type=_positive_int, default=1,
-                          help="parallel workers (default 1)")
+                          help="scenario work on a local Dask cluster of N processes "
+                               "(default 1: this process); Optuna methods run N trials in "
+                               "threads")
+    scenario.add_argument("--scheduler", default=None,
+                          help="scenario work on an existing Dask cluster (tcp://HOST:PORT)")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", parents=[common],
                           help="the main job: poor vs augmented vs optimised layout, 17-DOF")
@@ -257,7 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
                               "comma-separated mix, e.g. sussman,iso8608,fra")
     trainer.add_argument("--epochs", type=_positive_int, default=400)
     trainer.add_argument("--device", default="cpu")
-    trainer.add_argument("--workers", type=_positive_int, default=1)
+    trainer.add_argument("--workers", type=_positive_int, default=1,
+                         help="dataset generation on a local Dask cluster of N processes")
+    trainer.add_argument("--scheduler", default=None,
+                         help="dataset generation on an existing Dask cluster (tcp://HOST:PORT)")
     trainer.set_defaults(func=_cmd_train)
     evaluator = sub.add_parser("evaluate-estimator", parents=[common],
                                help="learned vs physics-based track estimators, held out")
@@ -284,7 +296,10 @@ def build_parser() -> argparse.ArgumentParser:
     robust.add_argument("--scenarios", type=_positive_int, default=20,
                         help="scenarios per truth (default 20)")
     robust.add_argument("--snr", type=float, default=20.0, help="sensor SNR [dB] (default 20)")
-    robust.add_argument("--workers", type=_positive_int, default=1)
+    robust.add_argument("--workers", type=_positive_int, default=1,
+                        help="a local Dask cluster of N processes (default 1: this process)")
+    robust.add_argument("--scheduler", default=None,
+                        help="an existing Dask cluster (tcp://HOST:PORT)")
     robust.set_defaults(func=_cmd_robustness)
     return parser
 

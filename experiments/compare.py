@@ -31,15 +31,20 @@ def _evaluate_seed(task) -> list[dict]:
 
 def compare_layouts(layouts: list[Layout], config: ScenarioConfig, seeds: list[int], *,
                     processing: ProcessingConfig | None = None, score: ScoreConfig | None = None,
-                    workers: int = 1, progress: bool = True) -> pd.DataFrame:
+                    workers: int = 1, scheduler: str | None = None,
+                    progress: bool = True) -> pd.DataFrame:
     """One row per (layout, seed) with every score component. Seeds are processed in order
-    (in ``workers`` processes when > 1; the result does not depend on the number)."""
+    (on a Dask cluster: ``scheduler`` or a LocalCluster of ``workers`` processes; the result
+    does not depend on it, :func:`experiments.cluster.dask_client`)."""
     processing = processing or ProcessingConfig.default_for(config.vehicle,
                                                             fs_hz=float(config.fs_hz))
     from experiments.runs import map_in_order
 
     tasks = [(layouts, processing, config, score, seed) for seed in seeds]
-    results = map_in_order(_evaluate_seed, tasks, workers=workers, progress=progress)
+    from experiments.cluster import dask_client
+
+    with dask_client(scheduler, workers) as client:
+        results = map_in_order(_evaluate_seed, tasks, client=client, progress=progress)
     return pd.DataFrame([row for rows in results for row in rows])
 
 

@@ -58,8 +58,11 @@ def train_command(args) -> None:
     spec = DatasetSpec(scenario, sites, tuple(scenario_seeds(args.seed, args.samples)))
     bar = tqdm(total=args.samples, desc="dataset", disable=args.quiet, unit="scenario")
     start = time.perf_counter()
-    dataset = generate_cached(spec, args.out / "datasets", workers=args.workers,
-                              progress=bar.update)
+    from experiments.cluster import dask_client
+
+    with dask_client(args.scheduler, args.workers) as client:
+        dataset = generate_cached(spec, args.out / "datasets", client=client,
+                                  progress=bar.update)
     bar.close()
     generated = time.perf_counter() - start
     epochs = tqdm(total=args.epochs, desc="training", disable=args.quiet, unit="epoch")

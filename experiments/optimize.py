@@ -11,7 +11,6 @@ import itertools
 import logging
 import math
 import threading
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,11 +104,12 @@ class LayoutObjective:
     def __call__(self, sites) -> float:
         return float(self.terms(sites)["score"])
 
-    def terms_many(self, layouts: list, workers: int = 1) -> list[dict]:
-        """:meth:`terms` of many layouts, the new ones computed in ``workers`` processes
-        (each simulates the scenarios once). Results and history keep the input order, so
-        they do not depend on ``workers``; past the budget, BudgetExhaustedError is raised
-        after the layouts that fit were recorded."""
+    def terms_many(self, layouts: list, client=None) -> list[dict]:
+        """:meth:`terms` of many layouts, the new ones on a Dask ``client`` when given (each
+        scenario realised once, on the worker that holds it, every layout scored there).
+        Results and history keep the input order, so they do not depend on the cluster;
+        past the budget, BudgetExhaustedError is raised after the layouts that fit were
+        recorded."""
         keys = [frozenset(s) for s in layouts]
         todo: list[frozenset] = []
         for key in keys:
@@ -120,15 +120,8 @@ class LayoutObjective:
             todo.append(key)
         fresh = [k for k in todo if self.memo is None or k not in self.memo]
         computed: dict = {}
-        if fresh and workers > 1:
-            tasks = [self.canonical(k) for k in fresh]
-            with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker,
-                                     initargs=(self.config, self.seeds, self.processing,
-                                               self.score)) as pool:
-                chunk = max(1, len(tasks) // (4 * workers))
-                for key, means in zip(fresh, pool.map(_evaluate_sites, tasks, chunksize=chunk),
-                                      strict=True):
-                    computed[key] = means
+        if fresh and client is not None:
+            computed = dict(zip(fresh, self._terms_on_cluster(client, fresh), strict=True))
         if self.memo is not None:
             self.memo.update(computed)
         results = []
@@ -145,6 +138,29 @@ class LayoutObjective:
                 results.append(self.terms(key))
         return results
 
+    def _terms_on_cluster(self, client, keys: list) -> list[dict]:
+        """Mean score components of ``keys`` on a Dask cluster: one scenario future per seed
+        (realised once, on one worker, and kept), layouts scored in chunks where it lives,
+        averaged here over the seeds in seed order (the arithmetic of :func:`mean_terms`)."""
+        from experiments.cluster import gather_in_order
+
+        if getattr(self, "_scenario_client", None) is not client:
+            self._scenario_futures = [client.submit(realise, self.config, s, pure=False)
+                                      for s in self.seeds]
+            self._scenario_client = client
+        layouts = [self.canonical(k) for k in keys]
+        n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
+        size = max(1, -(-len(layouts) // (4 * n_workers)))
+        chunks = [layouts[i:i + size] for i in range(0, len(layouts), size)]
+        futures = [client.submit(score_layouts, scenario, chunk, self.processing, self.score,
+                                 pure=False)
+                   for scenario in self._scenario_futures for chunk in chunks]
+        results = gather_in_order(client, futures)
+        per_seed = [[row for chunk in results[i * len(chunks):(i + 1) * len(chunks)]
+                     for row in chunk] for i in range(len(self.seeds))]
+        return [pd.DataFrame([rows[j] for rows in per_seed]).mean().to_dict()
+                for j in range(len(layouts))]
+
     def best(self, n_sensors: int | None = None) -> tuple[tuple[str, ...], float]:
         """The best layout evaluated (with exactly ``n_sensors`` sensors if given: greedy
         search also scores its smaller intermediate layouts)."""
@@ -158,26 +174,16 @@ class LayoutObjective:
         return tuple(top["sites"].split(",")), float(top["score"])
 
 
-_WORKER: dict = {}
-
-
-def _init_worker(config, seeds, processing, score) -> None:
-    from experiments.runs import worker_setup
-
-    worker_setup()  # Ctrl-C to the parent only; die with the parent
-    _WORKER.update(scenarios=[realise(config, s) for s in seeds], processing=processing,
-                   score=score)
-
-
 def mean_terms(sites, processing, scenarios, score) -> dict:
     """Every score component of the layout ``sites``, averaged over ``scenarios``."""
-    layout = Layout(tuple(sites), "candidate")
-    rows = [evaluate_on(layout, processing, s, score).score_terms for s in scenarios]
+    rows = [score_layouts(s, [sites], processing, score)[0] for s in scenarios]
     return pd.DataFrame(rows).mean().to_dict()
 
 
-def _evaluate_sites(sites) -> dict:
-    return mean_terms(sites, _WORKER["processing"], _WORKER["scenarios"], _WORKER["score"])
+def score_layouts(scenario, layouts: list, processing, score) -> list[dict]:
+    """The score components of each layout (a tuple of site names) on one scenario."""
+    return [evaluate_on(Layout(tuple(sites), "candidate"), processing, scenario,
+                        score).score_terms for sites in layouts]
 
 
 def target_shapes(vehicle, target_max_hz: float) -> np.ndarray:
@@ -214,17 +220,17 @@ def classical_layout(method: str, vehicle, n_sensors: int, *, target_max_hz: flo
 BATCH = 64
 
 
-def _in_batches(objective: LayoutObjective, layouts: list, workers: int, bar) -> list:
+def _in_batches(objective: LayoutObjective, layouts: list, client, bar) -> list:
     results = []
     for start in range(0, len(layouts), BATCH):
         batch = layouts[start:start + BATCH]
-        results += objective.terms_many(batch, workers)
+        results += objective.terms_many(batch, client)
         bar.update(len(batch))
     return results
 
 
 def _random(objective: LayoutObjective, k: int, rng: np.random.Generator, bar,
-            workers: int = 1) -> None:
+            client=None) -> None:
     names = objective.site_names
     n_total = math.comb(len(names), k)
     picks: list[frozenset] = []
@@ -234,26 +240,26 @@ def _random(objective: LayoutObjective, k: int, rng: np.random.Generator, bar,
         if pick not in seen:
             seen.add(pick)
             picks.append(pick)
-    _in_batches(objective, picks, workers, bar)
+    _in_batches(objective, picks, client, bar)
 
 
-def _greedy(objective: LayoutObjective, k: int, bar, workers: int = 1) -> None:
+def _greedy(objective: LayoutObjective, k: int, bar, client=None) -> None:
     chosen: list[str] = []
     while len(chosen) < k:
         candidates = [s for s in objective.site_names if s not in chosen]
-        results = objective.terms_many([[*chosen, s] for s in candidates], workers)
+        results = objective.terms_many([[*chosen, s] for s in candidates], client)
         bar.update(len(candidates))
         scores = [r["score"] for r in results]
         chosen.append(candidates[int(np.argmax(scores))])
 
 
-def _exhaustive(objective: LayoutObjective, k: int, bar, workers: int = 1) -> None:
+def _exhaustive(objective: LayoutObjective, k: int, bar, client=None) -> None:
     n_total = math.comb(len(objective.site_names), k)
     if n_total > objective.budget:
         raise RailenvValueError(
             f"impossible budget: exhaustive search of {k} of {len(objective.site_names)} sites "
             f"needs {n_total} evaluations, --budget is {objective.budget}")
-    _in_batches(objective, list(itertools.combinations(objective.site_names, k)), workers,
+    _in_batches(objective, list(itertools.combinations(objective.site_names, k)), client,
                 bar)
 
 
@@ -361,9 +367,13 @@ class SearchResult:
 
 def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed: int = 0,
                storage: str | None = None, study_name: str = "railenv", workers: int = 1,
-               progress: bool = True, correlation_length_m: float = 2.0) -> SearchResult:
+               client=None, progress: bool = True,
+               correlation_length_m: float = 2.0) -> SearchResult:
     """Run ``method`` within ``objective.budget`` evaluations; returns the best layout, its
-    score and, for the Optuna methods, the study (and NSGA-II's Pareto front)."""
+    score and, for the Optuna methods, the study (and NSGA-II's Pareto front).
+
+    The batch methods (random, greedy, exhaustive) score their layouts on the Dask ``client``
+    when given; the Optuna methods run ``workers`` trials in threads."""
     if method not in METHODS:
         raise RailenvValueError(f"--method {method!r}; choose one of {', '.join(METHODS)}")
     n_sites = len(objective.site_names)
@@ -377,11 +387,11 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
     stopped = ""
     try:
         if method == "random":
-            _random(objective, n_sensors, np.random.default_rng(seed), bar, workers)
+            _random(objective, n_sensors, np.random.default_rng(seed), bar, client)
         elif method == "greedy":
-            _greedy(objective, n_sensors, bar, workers)
+            _greedy(objective, n_sensors, bar, client)
         elif method == "exhaustive":
-            _exhaustive(objective, n_sensors, bar, workers)
+            _exhaustive(objective, n_sensors, bar, client)
         elif method in CLASSICAL:
             objective(classical_layout(method, objective.config.vehicle, n_sensors,
                                        target_max_hz=objective.score.target_max_hz,

@@ -52,7 +52,8 @@ def _truth_rows(task) -> list[dict]:
 
 
 def robustness_table(layouts, seeds, *, truths=tuple(TRUTHS), vehicle="17dof",
-                     snr_db: float = 20.0, workers: int = 1, progress: bool = True
+                     snr_db: float = 20.0, workers: int = 1, scheduler: str | None = None,
+                     progress: bool = True
                      ) -> pd.DataFrame:
     """One row per (truth, seed, layout) with every score term and the raw modal errors."""
     unknown = [t for t in truths if t not in TRUTHS]
@@ -64,7 +65,10 @@ def robustness_table(layouts, seeds, *, truths=tuple(TRUTHS), vehicle="17dof",
 
     tasks = [(t, TRUTHS[t], vehicle, tuple(layouts), int(s), snr_db) for t in truths
              for s in seeds]
-    results = map_in_order(_truth_rows, tasks, workers=workers, progress=progress)
+    from experiments.cluster import dask_client
+
+    with dask_client(scheduler, workers) as client:
+        results = map_in_order(_truth_rows, tasks, client=client, progress=progress)
     return pd.DataFrame([row for rows in results for row in rows])
 
 
@@ -95,6 +99,7 @@ def robustness_command(args) -> None:
     truths = tuple(s.strip() for s in args.truths.split(",") if s.strip())
     per_seed = robustness_table(layouts, seeds, truths=truths, vehicle=args.vehicle,
                                 snr_db=args.snr, workers=args.workers,
+                                scheduler=args.scheduler,
                                 progress=not args.quiet)
     table = summary(per_seed)
     write_table(per_seed, folder, "per_scenario")

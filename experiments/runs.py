@@ -97,45 +97,28 @@ class Interrupted(Exception):  # noqa: N818 - it is not an error: the user stopp
         self.results, self.total = results, total
 
 
-def worker_setup() -> None:
-    """Pool workers leave Ctrl-C to the parent and die with it (Linux: PR_SET_PDEATHSIG),
-    so a killed command leaves nothing computing."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # not Linux: workers end when their queue closes
-        pass
-
-
-def map_in_order(function: Callable, tasks: Sequence, *, workers: int = 1,
+def map_in_order(function: Callable, tasks: Sequence, *, client=None,
                  progress: bool = True, desc: str = "scenarios") -> list:
-    """``[function(t) for t in tasks]``, in ``workers`` processes when > 1 (the result, in
-    task order, does not depend on the number), with a progress bar. Ctrl-C terminates the
-    workers and raises :class:`Interrupted` with the finished results."""
-    import multiprocessing
-
+    """``[function(t) for t in tasks]``: in this process, or on a Dask ``client``
+    (:func:`experiments.cluster.dask_client`) with the results gathered in task order, so they
+    do not depend on the workers. Ctrl-C raises :class:`Interrupted` with the finished
+    results (on Dask the pending tasks are cancelled)."""
     from tqdm import tqdm
 
     bar = tqdm(total=len(tasks), desc=desc, disable=not progress, unit="scenario")
-    results: list = []
-    pool = multiprocessing.Pool(workers, initializer=worker_setup) if workers > 1 else None
     try:
-        iterator = pool.imap(function, tasks) if pool else map(function, tasks)
-        for result in iterator:
-            results.append(result)
-            bar.update()
-    except KeyboardInterrupt:
-        if pool:
-            pool.terminate()
-        raise Interrupted(results, len(tasks)) from None
+        if client is not None:
+            from experiments.cluster import gather_in_order
+
+            futures = client.map(function, list(tasks), pure=False)
+            return gather_in_order(client, futures, bar)
+        results: list = []
+        try:
+            for task in tasks:
+                results.append(function(task))
+                bar.update()
+        except KeyboardInterrupt:
+            raise Interrupted(results, len(tasks)) from None
+        return results
     finally:
         bar.close()
-        if pool:
-            pool.close()
-            pool.join()
-    return results

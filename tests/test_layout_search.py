@@ -5,7 +5,7 @@ enough to search exhaustively in the suite (``benchmarks/bench_layout_search.py`
 
 import pytest
 
-from experiments.optimize import REFERENCE_SENSORS, reference_problem, run_search
+from experiments.optimize import reference_problem, run_search
 
 #: Sensors of the test's search problem (969 layouts of the 19 sites).
 TEST_SENSORS = 3
@@ -31,10 +31,14 @@ def test_optuna_tpe_reaches_95_percent_of_the_exhaustive_optimum_in_a_fifth_of_t
 
 
 def test_parallel_evaluation_gives_the_serial_result():
-    """Random and greedy search in 2 processes record the same layouts and scores, in the
-    same order, as in one."""
-    serial, parallel = reference_problem(budget=12), reference_problem(budget=12)
-    a = run_search("random", serial, REFERENCE_SENSORS, seed=3, progress=False, workers=1)
-    b = run_search("random", parallel, REFERENCE_SENSORS, seed=3, progress=False, workers=2)
-    assert a.sites == b.sites and a.score == b.score
-    assert serial.history == parallel.history
+    """Random and greedy search on a 2-process local Dask cluster record the same layouts
+    and scores, bit for bit and in the same order, as in one process."""
+    from experiments.cluster import dask_client
+
+    with dask_client(workers=2) as client:
+        for method in ("random", "greedy"):
+            serial, parallel = reference_problem(budget=40), reference_problem(budget=40)
+            a = run_search(method, serial, 2, seed=3, progress=False)
+            b = run_search(method, parallel, 2, seed=3, progress=False, client=client)
+            assert a.sites == b.sites and a.score == b.score
+            assert serial.history == parallel.history

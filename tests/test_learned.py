@@ -36,7 +36,10 @@ def test_dataset_shapes_and_regeneration_from_the_manifest_is_bit_identical(tiny
     for name, array in dataset.arrays.items():
         np.testing.assert_array_equal(rebuilt.arrays[name], array)
     # the workers do not change the data
-    parallel = generate(DatasetSpec(TINY, SITES, tuple(range(6))), workers=2)
+    from experiments.cluster import dask_client
+
+    with dask_client(workers=2) as client:  # a local Dask cluster of 2 processes
+        parallel = generate(DatasetSpec(TINY, SITES, tuple(range(6))), client=client)
     serial = generate(DatasetSpec(TINY, SITES, tuple(range(6))))
     assert parallel.digest() == serial.digest()
 

@@ -7,15 +7,14 @@ layout with the scenario's noise stream, computes the features the estimator wil
 (band RMS, profile PSD, class, modes). The learned estimators themselves
 (:mod:`estimators.learned`) never import this package.
 
-Generation runs in ``workers`` processes when asked; results are ordered by seed, so a dataset
-does not depend on the number of workers, and :func:`regenerate` rebuilds a saved one bit for
+Generation runs on a Dask cluster when given a client; results are ordered by seed, so a
+dataset does not depend on where it ran, and :func:`regenerate` rebuilds a saved one bit for
 bit.
 """
 
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -81,18 +80,22 @@ def _sample_task(task):
     return sample(spec_scenario(spec), spec.sites, seed, np.array(spec.n_grid))
 
 
-def generate(spec: DatasetSpec, *, workers: int = 1, progress=None) -> Dataset:
-    """Generate the dataset of ``spec`` (``progress``: an optional callable run per sample)."""
+def generate(spec: DatasetSpec, *, client=None, progress=None) -> Dataset:
+    """Generate the dataset of ``spec``: one scenario per task, in this process or on a Dask
+    ``client`` (results in seed order either way, so the dataset is the same bit for bit);
+    ``progress`` is an optional callable run per sample."""
     config = spec_scenario(spec)
     candidate_sites(config.vehicle).check_names(spec.sites)
     rows = []
-    if workers > 1:
-        tasks = [(spec.to_json(), seed) for seed in spec.seeds]
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for row in pool.map(_sample_task, tasks):
-                rows.append(row)
-                if progress:
-                    progress()
+    if client is not None:
+        import distributed
+
+        futures = client.map(_sample_task, [(spec.to_json(), s) for s in spec.seeds],
+                             pure=False)
+        for _ in distributed.as_completed(futures):
+            if progress:
+                progress()
+        rows = client.gather(futures)
     else:
         for seed in spec.seeds:
             rows.append(sample(config, spec.sites, seed, np.array(spec.n_grid)))
@@ -102,21 +105,21 @@ def generate(spec: DatasetSpec, *, workers: int = 1, progress=None) -> Dataset:
     return Dataset(spec, arrays, config.rails, config.class_labels)
 
 
-def regenerate(folder: Path, *, workers: int = 1) -> tuple[Dataset, bool]:
+def regenerate(folder: Path, *, client=None) -> tuple[Dataset, bool]:
     """Rebuild a saved dataset from its manifest; returns it and whether every array is
     bit-identical to the saved one."""
     manifest = json.loads((Path(folder) / "manifest.json").read_text(encoding="utf-8"))
-    rebuilt = generate(DatasetSpec.from_json(manifest["spec"]), workers=workers)
+    rebuilt = generate(DatasetSpec.from_json(manifest["spec"]), client=client)
     return rebuilt, rebuilt.digest() == manifest["sha256"]
 
 
-def generate_cached(spec: DatasetSpec, cache_dir: Path, *, workers: int = 1,
+def generate_cached(spec: DatasetSpec, cache_dir: Path, *, client=None,
                     progress=None) -> Dataset:
     """The dataset of ``spec`` from ``cache_dir/<spec key>`` if saved there, else generated
     and saved."""
     folder = Path(cache_dir) / spec.key()
     if (folder / "manifest.json").exists():
         return load(folder)
-    dataset = generate(spec, workers=workers, progress=progress)
+    dataset = generate(spec, client=client, progress=progress)
     save(dataset, folder)
     return dataset

@@ -1,0 +1,85 @@
+"""Dask for the embarrassingly parallel scenario work of the commands (``compare``,
+``robustness``, the batch searches of ``optimize``, datasets for ``train-estimator``).
+
+``--scheduler tcp://HOST:PORT`` joins an existing Dask cluster (any number of machines, each
+running ``dask worker tcp://HOST:PORT``); ``--workers N`` starts a ``distributed.LocalCluster``
+of N single-threaded worker processes on this machine. Tasks are whole scenarios (realised on
+the worker that runs them and kept there while layouts are scored on them), results are
+gathered in task order, so they are bit-identical to one process. Ctrl-C cancels the pending
+futures and keeps the finished ones (:class:`experiments.runs.Interrupted`); local workers die
+with the command (Linux ``PR_SET_PDEATHSIG``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+
+from railenv.errors import RailenvValueError
+
+logger = logging.getLogger(__name__)
+
+
+def die_with_parent() -> None:
+    """Ask the kernel to kill this process when its parent dies (Linux; elsewhere no-op)."""
+    import signal
+
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int = 1):
+    """A ``distributed.Client`` for ``scheduler`` (an address) or for a LocalCluster of
+    ``workers`` processes; None (run in this process) for one worker and no scheduler."""
+    if scheduler is None and workers <= 1:
+        yield None
+        return
+    try:
+        import distributed
+    except ImportError:
+        raise RailenvValueError("--workers/--scheduler need Dask: pip install "
+                                "'railenv[dask]'") from None
+    cluster = None
+    try:
+        if scheduler is not None:
+            client = distributed.Client(scheduler, timeout="5s")
+        else:
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                               processes=True, dashboard_address=None,
+                                               silence_logs=logging.ERROR)
+            client = distributed.Client(cluster)
+            client.run(die_with_parent)
+    except OSError as error:
+        raise RailenvValueError(f"--scheduler {scheduler!r} is not reachable: {error}") \
+            from None
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def gather_in_order(client, futures: list, bar=None) -> list:
+    """Results of ``futures`` in their order (a progress ``bar`` advances as they finish);
+    Ctrl-C cancels the unfinished ones and raises Interrupted with the finished results."""
+    import distributed
+
+    from experiments.runs import Interrupted
+
+    done: dict = {}
+    index = {f.key: i for i, f in enumerate(futures)}
+    try:
+        for future in distributed.as_completed(futures):
+            done[index[future.key]] = future.result()
+            if bar is not None:
+                bar.update()
+    except KeyboardInterrupt:
+        client.cancel([f for i, f in enumerate(futures) if i not in done])
+        raise Interrupted([done[i] for i in sorted(done)], len(futures)) from None
+    return [done[i] for i in range(len(futures))]
