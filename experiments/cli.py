@@ -16,6 +16,9 @@ logger = logging.getLogger("railenv")
 
 
 def _scenario(args, **overrides):
+    """The scenario of a command: the env default for --vehicle, then the --scenario file's
+    fields, then the explicit --duration/--snr flags."""
+    from experiments.study_files import load_config, read_fields
     from railenv.envs import ScenarioConfig
 
     values = {}
@@ -24,7 +27,37 @@ def _scenario(args, **overrides):
     if getattr(args, "snr", None) is not None:
         values["snr_db"] = args.snr
     values.update(overrides)
-    return ScenarioConfig.env_default(args.vehicle, **values)
+    path = getattr(args, "scenario_file", None)
+    args.vehicle_spec = args.vehicle  # what the run folder records (a preset or a TOML path)
+    if path is None:
+        return ScenarioConfig.env_default(args.vehicle, **values)
+    from railenv.envs.scenario import ENV_SCENARIO_DEFAULTS
+
+    fields = read_fields(path)
+    args.vehicle_spec = str(fields.get("vehicle", args.vehicle))
+    return load_config(path, ScenarioConfig, vehicle=fields.get("vehicle", args.vehicle),
+                       **{**ENV_SCENARIO_DEFAULTS, **{k: v for k, v in values.items()
+                                                      if k not in fields}})
+
+
+def _processing(args, config):
+    """The --processing file's fields over the processing fitted to the scenario."""
+    from experiments.study_files import config_fields, load_config
+    from railenv.envs import ProcessingConfig
+
+    default = ProcessingConfig.default_for(config.vehicle, fs_hz=float(config.fs_hz))
+    if getattr(args, "processing_file", None) is None:
+        return default
+    return load_config(args.processing_file, ProcessingConfig, **config_fields(default))
+
+
+def _score(args):
+    from experiments.study_files import load_config
+    from railenv.envs import ScoreConfig
+
+    if getattr(args, "score_file", None) is None:
+        return ScoreConfig()
+    return load_config(args.score_file, ScoreConfig)
 
 
 def _say(args, text: str) -> None:
@@ -49,18 +82,21 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     layouts = parse_layouts(args.layouts, config.vehicle)
     seeds = scenario_seeds(args.seed, args.scenarios)
     folder = run_folder(args.out, "compare")
-    processing = None
+    processing, score = _processing(args, config), _score(args)
     if args.learned_model is not None:
-        from railenv.envs import ProcessingConfig
+        import dataclasses
 
-        processing = ProcessingConfig.default_for(config.vehicle, fs_hz=float(config.fs_hz),
-                                                  track_estimator="learned",
-                                                  learned_model=str(args.learned_model))
+        processing = dataclasses.replace(processing, track_estimator="learned",
+                                         learned_model=str(args.learned_model))
+    from experiments.study_files import record_run
+
+    record_run(folder, scenario=config, processing=processing, score=score,
+               vehicle=args.vehicle_spec, argv=args.argv)
     partial = None
     try:
         per_seed = compare_layouts(layouts, config, seeds, workers=args.workers,
-                                   scheduler=args.scheduler,
-                                   progress=not args.quiet, processing=processing)
+                                   scheduler=args.scheduler, progress=not args.quiet,
+                                   processing=processing, score=score)
     except Interrupted as stop:
         per_seed = pd.DataFrame([row for rows in stop.results for row in rows])
         partial = f"{len(stop.results)} of {stop.total} scenarios"
@@ -98,7 +134,6 @@ def _study_name(args) -> str:
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from experiments.optimize import LayoutObjective, run_search
     from experiments.runs import markdown_table, run_folder, scenario_seeds, write_table
-    from railenv.envs import ProcessingConfig, ScoreConfig
     from railenv.sensors import Layout
 
     config = _scenario(args)
@@ -108,10 +143,13 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         from experiments.studies import check_storage
 
         check_storage(storage)  # fail fast, before the scenarios are simulated
-    objective = LayoutObjective(config, scenario_seeds(args.seed, args.scenarios),
-                                ProcessingConfig.default_for(config.vehicle,
-                                                             fs_hz=float(config.fs_hz)),
-                                ScoreConfig(), args.budget)
+    processing, score = _processing(args, config), _score(args)
+    from experiments.study_files import record_run
+
+    record_run(folder, scenario=config, processing=processing, score=score,
+               vehicle=args.vehicle_spec, argv=args.argv)
+    objective = LayoutObjective(config, scenario_seeds(args.seed, args.scenarios), processing,
+                                score, args.budget)
     start = time.perf_counter()
     from experiments.cluster import dask_client
 
@@ -220,6 +258,14 @@ def build_parser() -> argparse.ArgumentParser:
                                "threads")
     scenario.add_argument("--scheduler", default=None,
                           help="scenario work on an existing Dask cluster (tcp://HOST:PORT)")
+    study = argparse.ArgumentParser(add_help=False)
+    study.add_argument("--scenario", dest="scenario_file", type=Path, default=None,
+                       help="ScenarioConfig fields (TOML) over the env default; a run folder's "
+                            "scenario.toml repeats that run")
+    study.add_argument("--processing", dest="processing_file", type=Path, default=None,
+                       help="ProcessingConfig fields (TOML) over the default for the vehicle")
+    study.add_argument("--score", dest="score_file", type=Path, default=None,
+                       help="ScoreConfig fields (TOML)")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", parents=[common],
                           help="the main job: poor vs augmented vs optimised layout, 17-DOF")
@@ -232,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     thesis.add_argument("--case", type=int, choices=(1, 2, 3), action="append",
                         help="case (repeatable; default all three)")
     thesis.set_defaults(func=_cmd_reproduce)
-    compare = sub.add_parser("compare", parents=[common, scenario],
+    compare = sub.add_parser("compare", parents=[common, scenario, study],
                              help="score layouts on the same scenarios (mean and 95 %% CI)")
     compare.add_argument("--layouts", default="poor,augmented",
                          help="comma-separated presets (poor, augmented, full) or .toml files")
@@ -240,7 +286,8 @@ def build_parser() -> argparse.ArgumentParser:
                          help="score the track with a learned estimator (train-estimator's "
                               "model folder) instead of the default source fit")
     compare.set_defaults(func=_cmd_compare)
-    optimize = sub.add_parser("optimize", parents=[common, scenario], help="layout search")
+    optimize = sub.add_parser("optimize", parents=[common, scenario, study],
+                              help="layout search")
     optimize.add_argument("--method", required=True, choices=METHODS)
     optimize.add_argument("--budget", type=_positive_int, required=True,
                           help="maximum number of layout evaluations")
@@ -264,6 +311,9 @@ def build_parser() -> argparse.ArgumentParser:
     trainer.add_argument("--families", default="mixed",
                          help="training track families: mixed (default), one, or a "
                               "comma-separated mix, e.g. sussman,iso8608,fra")
+    trainer.add_argument("--scenario", dest="scenario_file", type=Path, default=None,
+                         help="ScenarioConfig fields (TOML) of the training scenarios, over "
+                              "the ones the other options give")
     trainer.add_argument("--epochs", type=_positive_int, default=400)
     trainer.add_argument("--device", default="cpu")
     trainer.add_argument("--workers", type=_positive_int, default=1,
@@ -315,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded in run folders
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
     try:

@@ -71,6 +71,10 @@ def run_demo(args) -> None:
     seeds = scenario_seeds(args.seed, args.scenarios)
     processing = ProcessingConfig.default_for(config.vehicle)
     score = ScoreConfig()
+    from experiments.study_files import record_run
+
+    record_run(folder, scenario=config, processing=processing, score=score, vehicle="17dof",
+               argv=getattr(args, "argv", None))
     poor = Layout.preset("poor", config.vehicle)
     augmented = Layout.preset("augmented", config.vehicle)
     objective = LayoutObjective(config, seeds, processing, score, args.budget)

@@ -55,7 +55,21 @@ def train_command(args) -> None:
                 "fault_probabilities": {}, "parameter_scatter": args.scatter,
                 "speed_mps": _range(args.speed), "duration_s": args.duration,
                 "snr_db": [20.0, 20.0], "profile_family": _families(args.families)}
+    from experiments.study_files import read_fields, record_run
+
+    scenario.update(read_fields(args.scenario_file))  # a --scenario file's fields win
     spec = DatasetSpec(scenario, sites, tuple(scenario_seeds(args.seed, args.samples)))
+    from railenv.envs.datasets import spec_scenario
+
+    try:
+        resolved = spec_scenario(spec)
+    except (ValueError, TypeError) as error:
+        from railenv.errors import file_error
+
+        raise (file_error(args.scenario_file, error) if args.scenario_file else error) \
+            from None
+    record_run(folder, scenario=resolved, vehicle=str(scenario["vehicle"]),
+               argv=getattr(args, "argv", None))
     bar = tqdm(total=args.samples, desc="dataset", disable=args.quiet, unit="scenario")
     start = time.perf_counter()
     from experiments.cluster import dask_client

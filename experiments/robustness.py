@@ -92,8 +92,10 @@ def summary(per_seed: pd.DataFrame) -> pd.DataFrame:
 
 def robustness_command(args) -> None:
     from experiments.runs import markdown_table, run_folder, scenario_seeds, write_table
+    from experiments.study_files import record_run
 
     folder = run_folder(args.out, "robustness")
+    record_run(folder, argv=getattr(args, "argv", None))
     seeds = scenario_seeds(args.seed, args.scenarios)
     layouts = [s.strip() for s in args.layouts.split(",") if s.strip()]
     truths = tuple(s.strip() for s in args.truths.split(",") if s.strip())
