@@ -238,7 +238,8 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
     internal_fs = fs * factor
     t_internal = (np.arange(n_total * factor) - n_pre * factor) / internal_fs
     s, v, a = kin.evaluate(t_internal)
-    inputs = profile.wheel_inputs(vehicle, s + offset_m, v, a, wrap=wrap_profile)
+    inputs = profile.wheel_inputs(vehicle, s + offset_m, v, a, wrap=wrap_profile,
+                                  displacement_only=method == "fft")  # FFT: ṙ, r̈ = jω, −ω²
     logger.info("simulate %s: %s at %.0f Hz internally, %.1f s pre-roll", vehicle.name, method,
                 internal_fs, n_pre / fs)
     outputs = solver(vehicle, inputs, internal_fs, fs, factor)

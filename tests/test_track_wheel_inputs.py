@@ -34,25 +34,28 @@ def test_cross_correlation_peak_at_axle_lag():
 
 
 def test_interpolation_matches_the_exact_fourier_series():
-    """Between grid points the wheel input equals the band-limited profile."""
+    """Between grid points the wheel input, its slope and its curvature equal the
+    band-limited profile's Fourier series and its derivatives (to 1e-4 of their RMS)."""
     profile = synthesize(ISO8608("B"), 400.0, 0.1, n_band=(0.01, 2.0),
                          rng=np.random.default_rng(1))
     coefficients = np.fft.rfft(profile.left_m) / profile.x_m.size
     k = np.arange(coefficients.size)
 
-    def exact(x):
-        arg = 2j * np.pi * np.outer(x, k) / profile.length_m
-        series = coefficients[None, :] * np.exp(arg)
-        return 2 * series[:, 1:].real.sum(axis=1) + coefficients[0].real
+    def exact(x, order=0):
+        wavenumber = 2j * np.pi * k / profile.length_m  # [rad/m]
+        series = coefficients[None, :] * wavenumber**order * np.exp(np.outer(x, wavenumber))
+        return 2 * series[:, 1:].real.sum(axis=1) + (coefficients[0].real if order == 0 else 0)
 
     from railenv.vehicles import RailContact
 
     contact = (RailContact("c", 0.0, 0.0, "left", 1),)
     s = np.random.default_rng(2).uniform(0, 390, 300)
     s.sort()
-    got = profile.wheel_inputs(contact, s, 1.0).displacement_m[:, 0]
-    amplitude = profile.left_m.std()
-    assert np.abs(got - exact(s)).max() < 1e-4 * amplitude
+    inputs = profile.wheel_inputs(contact, s, 1.0)
+    for order, got in enumerate((inputs.displacement_m[:, 0], inputs.slope[:, 0],
+                                 inputs.acceleration_mps2[:, 0])):  # at 1 m/s: z, z′, z″
+        truth = exact(s, order)
+        assert np.abs(got - truth).max() < 1e-4 * truth.std(), order
 
 
 def test_velocity_is_slope_times_speed():

@@ -8,15 +8,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.interpolate
+import scipy.fft
 
 from railenv.errors import RailenvValueError, as_finite_array
 from railenv.track.coherence import Coherence
 from railenv.track.spectra import TrackSpectrum
 
-#: wheel_inputs interpolates with cubic splines on a grid with at least this many points per
-#: shortest wavelength of the profile (band-limited FFT upsampling gets it there exactly).
-POINTS_PER_WAVELENGTH = 16
+#: wheel_inputs interpolates with quintic Hermite polynomials (values and the first two
+#: derivatives at the nodes) on a grid with at least this many points per shortest wavelength
+#: of the profile (band-limited FFT upsampling gets it there exactly when the profile's own
+#: grid is coarser). Error bound h⁶/46080·|z⁽⁶⁾|: 2.9e-5 of a sinusoid's amplitude at 6 points.
+POINTS_PER_WAVELENGTH = 6
+#: Points interpolated per vectorised pass (its temporaries fit a core's L2 cache).
+INTERPOLATION_CHUNK = 8192
 
 
 @dataclass(frozen=True)
@@ -30,8 +34,8 @@ class WheelInputs:
         Where on the profile each contact is [m].
     displacement_m : ndarray, shape (n_t, n_contacts)
         Rail vertical profile under each contact [m] (r in M q̈ + C q̇ + K q = T1 ṙ + T2 r).
-    slope : ndarray, shape (n_t, n_contacts)
-        z′(x) under each contact (dimensionless).
+    slope : ndarray, shape (n_t, n_contacts), or None
+        z′(x) under each contact (dimensionless); None for ``displacement_only``.
     velocity_mps : ndarray, shape (n_t, n_contacts), or None
         ṙ = z′(x) · V [m/s]; None when no speed was given.
     acceleration_mps2 : ndarray, shape (n_t, n_contacts), or None
@@ -41,7 +45,7 @@ class WheelInputs:
     contact_names: tuple[str, ...]
     position_m: np.ndarray
     displacement_m: np.ndarray
-    slope: np.ndarray
+    slope: np.ndarray | None
     velocity_mps: np.ndarray | None
     acceleration_mps2: np.ndarray | None
 
@@ -112,35 +116,62 @@ class Profile:
             raise RailenvValueError(f"rail={name!r}; choose one of {tuple(rails)}")
         return rails[name]
 
-    def _splines(self, rail: str) -> tuple:
-        """Cubic splines of z, z′ and z″ of one rail on an exactly upsampled grid (cached).
+    def _nodes(self, rail: str) -> tuple[float, np.ndarray]:
+        """Node spacing [m] and the exact derivatives z, z′, …, z⁗ of one rail at the nodes,
+        shape (n_nodes, 5) [m, m/m, 1/m, 1/m², 1/m³] (cached).
 
-        The profile is band-limited and periodic, so FFT upsampling to at least
-        POINTS_PER_WAVELENGTH points per shortest wavelength and spectral derivatives are exact.
+        The profile is band-limited and periodic, so spectral derivatives are exact and FFT
+        upsampling to POINTS_PER_WAVELENGTH points per shortest wavelength (when the profile's
+        grid is coarser) is exact too.
         """
-        cache = self.__dict__.setdefault("_spline_cache", {})
+        cache = self.__dict__.setdefault("_node_cache", {})
         if rail in cache:
             return cache[rail]
         signal = np.asarray(self.rail(rail))
         factor = max(1, math.ceil(POINTS_PER_WAVELENGTH * self.n_band[1] * self.dx_m))
         n = signal.size
-        spectrum = np.fft.rfft(signal)
+        spectrum = scipy.fft.rfft(signal)
         jk = 2j * np.pi * np.fft.rfftfreq(n, self.dx_m)  # j·2πn [rad/m]
         if n % 2 == 0:  # the Nyquist bin of an even length has no well-defined derivative
             jk[-1] = 0.0
-        extra = 4  # one period's first samples appended: the splines reach x = L (wrapping)
-        grid = np.arange(n * factor + extra) * (self.dx_m / factor)
+        orders = np.arange(5)[:, None]
+        derivatives = scipy.fft.irfft(spectrum * jk**orders, n * factor, axis=-1) * factor
+        cache[rail] = (self.dx_m / factor, np.ascontiguousarray(derivatives.T))
+        return cache[rail]
 
-        def periodic(values: np.ndarray) -> np.ndarray:
-            return np.concatenate([values, values[:extra]])
+    def _interpolate(self, rail: str, position_m: np.ndarray,
+                     n_orders: int = 3) -> tuple[np.ndarray, ...]:
+        """z, z′ and z″ (the first ``n_orders`` of them) of one rail at ``position_m`` (any
+        shape, in [0, length_m]) [m, m/m, 1/m].
 
-        splines = tuple(
-            scipy.interpolate.make_interp_spline(
-                grid, periodic(np.fft.irfft(spectrum * jk**order, n * factor) * factor), k=3)
-            for order in (0, 1, 2)
-        )
-        cache[rail] = splines
-        return splines
+        Quintic Hermite interpolation between nodes i and i+1 (the last node wraps to the
+        first), t = (x − x_i)/h: for each derivative order q,
+        z⁽q⁾(x) = Σ_{r=0..2} h^r [z⁽q+r⁾_i A_r(t) + z⁽q+r⁾_{i+1} B_r(t)] with
+        A_0 = 1 − 10t³ + 15t⁴ − 6t⁵, A_1 = t − 6t³ + 8t⁴ − 3t⁵, A_2 = (t² − 3t³ + 3t⁴ − t⁵)/2,
+        B_0 = 10t³ − 15t⁴ + 6t⁵, B_1 = −4t³ + 7t⁴ − 3t⁵, B_2 = (t³ − 2t⁴ + t⁵)/2.
+        """
+        h, nodes = self._nodes(rail)
+        n = nodes.shape[0]
+        flat = np.ravel(position_m)
+        out = np.empty((n_orders, flat.size))
+        for start in range(0, flat.size, INTERPOLATION_CHUNK):  # temporaries stay in cache
+            cell = flat[start:start + INTERPOLATION_CHUNK] / h
+            left = np.minimum(np.floor(cell).astype(np.intp), n - 1)
+            t = cell - left
+            right = left + 1
+            right[right == n] = 0
+            u = 1.0 - t  # factored forms: B_r(t) = ±A_r(1 − t)
+            a, b = u * u * u, t * t * t
+            basis = ((a * (1 + t * (3 + 6 * t)), (h * a) * t * (1 + 3 * t),
+                      (0.5 * h * h * a) * t * t),
+                     (b * (1 + u * (3 + 6 * u)), (-h * b) * u * (1 + 3 * u),
+                      (0.5 * h * h * b) * u * u))
+            at_left, at_right = nodes[left], nodes[right]  # (chunk, 5): contiguous rows
+            for order in range(n_orders):
+                out[order, start:start + cell.size] = sum(
+                    at_left[:, order + r] * basis[0][r] + at_right[:, order + r] * basis[1][r]
+                    for r in range(3))
+        return tuple(values.reshape(np.shape(position_m)) for values in out)
 
     @property
     def periodic(self) -> bool:
@@ -149,7 +180,7 @@ class Profile:
 
     def wheel_inputs(self, contacts: Sequence | object, s_m: object,
                      speed_mps: object | None = None, acceleration_mps2: object = 0.0, *,
-                     wrap: bool = False) -> WheelInputs:
+                     wrap: bool = False, displacement_only: bool = False) -> WheelInputs:
         """Rail displacement and velocity under every contact of a vehicle.
 
         Contact i, a distance d_i behind the leading contact, sits at track position
@@ -170,6 +201,9 @@ class Profile:
         wrap : bool
             Continue a periodic (synthesized) profile beyond its length instead of raising:
             a run of exactly one period then has a deterministic, leakage-free spectrum.
+        displacement_only : bool
+            Interpolate r alone (slope, velocity and acceleration None): what a
+            frequency-domain solver needs, at a third of the cost.
 
         Returns
         -------
@@ -178,8 +212,9 @@ class Profile:
         Notes
         -----
         The profile is upsampled exactly (FFT, it is band-limited and periodic) to at least
-        16 points per shortest wavelength, then interpolated with cubic splines: the
-        interpolation error is below 1e-4 of the amplitude at n_max.
+        6 points per shortest wavelength when its grid is coarser, then interpolated with
+        quintic Hermite polynomials on the exact spectral derivatives: the interpolation
+        error is below 3e-5 of the amplitude at n_max (below 1e-4 for slope and curvature).
         """
         contacts = tuple(getattr(contacts, "contacts", contacts))
         if not contacts:
@@ -211,15 +246,20 @@ class Profile:
         slopes = np.empty_like(position)
         velocity = np.empty_like(position)
         acceleration = np.empty_like(position)
-        for j, contact in enumerate(contacts):
-            z, slope, curvature = self._splines(contact.rail)
-            at = position[:, j]
-            displacement[:, j] = z(at)
-            slope_at = slope(at)
-            slopes[:, j] = slope_at
-            velocity[:, j] = slope_at * speed
-            acceleration[:, j] = curvature(at) * speed**2 + slope_at * accel
-        if not has_speed:
+        for rail in dict.fromkeys(c.rail for c in contacts):  # all contacts of a rail at once
+            on_rail = [j for j, c in enumerate(contacts) if c.rail == rail]
+            if displacement_only:
+                displacement[:, on_rail], = self._interpolate(rail, position[:, on_rail], 1)
+                continue
+            z, slope_at, curvature = self._interpolate(rail, position[:, on_rail])
+            displacement[:, on_rail] = z
+            slopes[:, on_rail] = slope_at
+            velocity[:, on_rail] = slope_at * speed[:, None]
+            acceleration[:, on_rail] = (curvature * speed[:, None]**2
+                                        + slope_at * accel[:, None])
+        if displacement_only:
+            slopes = None
+        if not has_speed or displacement_only:
             velocity = acceleration = None
         return WheelInputs(tuple(c.name for c in contacts), position, displacement, slopes,
                            velocity, acceleration)
