@@ -157,7 +157,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     with dask_client(args.scheduler if batch else None, args.workers if batch else 1) as client:
         result = run_search(args.method, objective, args.sensors, seed=args.seed,
                             storage=storage, study_name=_study_name(args),
-                            workers=args.workers, client=client, progress=not args.quiet)
+                            workers=args.workers, client=client, progress=not args.quiet,
+                            tensorboard=args.tensorboard)
     elapsed = time.perf_counter() - start
     history = [row for row in objective.history if row is not None]
     import pandas as pd
@@ -295,6 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help="number of sensors (default 8; NSGA-II varies it)")
     optimize.add_argument("--storage", default=None,
                           help="Optuna storage URL (default sqlite file in the run folder)")
+    optimize.add_argument("--tensorboard", type=Path, default=None,
+                          help="MaskablePPO: log training to this TensorBoard folder "
+                               "(stable-baselines3's logger; view with `tensorboard --logdir`)")
     optimize.set_defaults(func=_cmd_optimize, scenarios=2)
     trainer = sub.add_parser("train-estimator", parents=[common],
                              help="train a learned track estimator on simulated scenarios")
@@ -336,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
                            help="held-out classes, comma-separated (default: the training "
                                 "classes)")
     evaluator.set_defaults(func=_cmd_evaluate_estimator)
-    robust = sub.add_parser("robustness", parents=[common],
+    robust = sub.add_parser("robustness", parents=[common, study],
                             help="scores on truths inside and outside the estimators' model")
     robust.add_argument("--vehicle", default="17dof", choices=("6dof", "10dof", "17dof"))
     robust.add_argument("--layouts", default="poor,augmented,full",
@@ -366,6 +370,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # recorded in run folders
+    from experiments.cluster import tune_allocator
+
+    tune_allocator()  # large temporaries from the heap, not fresh zeroed pages
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
