@@ -64,7 +64,15 @@ class LayoutObjective:
         self.site_names = candidate_sites(self.config.vehicle).names
         self._cache: dict[frozenset, dict] = {}
         self._lock = threading.Lock()
-        self.scenarios = [realise(self.config, s) for s in self.seeds]  # simulated once
+        self._scenarios: list | None = None
+
+    @property
+    def scenarios(self) -> list:
+        """The realised scenarios, simulated here on first use (a Dask search realises them
+        on its workers instead)."""
+        if self._scenarios is None:
+            self._scenarios = [realise(self.config, s) for s in self.seeds]
+        return self._scenarios
 
     def canonical(self, sites) -> tuple[str, ...]:
         unknown = [s for s in sites if s not in self.site_names]
@@ -312,7 +320,8 @@ def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage:
     return study, why
 
 
-def _maskable_ppo(objective: LayoutObjective, k: int, seed: int, bar) -> None:
+def _maskable_ppo(objective: LayoutObjective, k: int, seed: int, bar,
+                  tensorboard: str | None = None) -> None:
     import gymnasium as gym
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.utils import get_action_masks
@@ -322,10 +331,17 @@ def _maskable_ppo(objective: LayoutObjective, k: int, seed: int, bar) -> None:
                    score=objective.score, budget=k, min_sensors=k,
                    scenario_pool=len(objective.seeds))
     n_steps = max(8 * k, 32)
+    if tensorboard is not None:
+        try:
+            import tensorboard as _  # SB3 logger needs the package
+        except ImportError:
+            raise RailenvValueError("--tensorboard needs the tensorboard package: pip install "
+                                    "tensorboard") from None
     model = MaskablePPO("MultiInputPolicy", env, n_steps=n_steps, batch_size=n_steps,
-                        seed=seed, verbose=0, device="cpu")
+                        seed=seed, verbose=0, device="cpu",
+                        tensorboard_log=None if tensorboard is None else str(tensorboard))
     episodes = max(objective.budget - 1, 1)
-    model.learn(total_timesteps=episodes * k)
+    model.learn(total_timesteps=episodes * k, tb_log_name="maskable_ppo")
     bar.update(episodes)
     obs, _ = env.reset(seed=seed)
     done = False
@@ -367,13 +383,16 @@ class SearchResult:
 
 def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed: int = 0,
                storage: str | None = None, study_name: str = "railenv", workers: int = 1,
-               client=None, progress: bool = True,
-               correlation_length_m: float = 2.0) -> SearchResult:
+               client=None, progress: bool = True, correlation_length_m: float = 2.0,
+               tensorboard: str | None = None) -> SearchResult:
     """Run ``method`` within ``objective.budget`` evaluations; returns the best layout, its
     score and, for the Optuna methods, the study (and NSGA-II's Pareto front).
 
     The batch methods (random, greedy, exhaustive) score their layouts on the Dask ``client``
-    when given; the Optuna methods run ``workers`` trials in threads."""
+    when given; the Optuna methods run ``workers`` trials in threads; MaskablePPO logs to
+    TensorBoard in ``tensorboard`` (a folder) when given."""
+    if tensorboard is not None and method != "maskable-ppo":
+        raise RailenvValueError(f"--tensorboard applies to --method maskable-ppo, not {method}")
     if method not in METHODS:
         raise RailenvValueError(f"--method {method!r}; choose one of {', '.join(METHODS)}")
     n_sites = len(objective.site_names)
@@ -398,7 +417,7 @@ def run_search(method: str, objective: LayoutObjective, n_sensors: int, *, seed:
                                        correlation_length_m=correlation_length_m))
             bar.update()
         elif method == "maskable-ppo":
-            _maskable_ppo(objective, n_sensors, seed, bar)
+            _maskable_ppo(objective, n_sensors, seed, bar, tensorboard)
         else:
             study, stopped = _optuna(objective, method, n_sensors, seed, storage, study_name,
                                      workers, bar)

@@ -62,6 +62,34 @@ def test_robustness_table_per_truth_and_layout(tmp_path, capsys):
     assert "nonsense" in capsys.readouterr().err
 
 
+def test_robustness_reads_study_files_and_records_them(tmp_path):
+    """--scenario fields lie under every truth (the truth's own fields win), --score applies
+    to all; the recorded scenario.toml/score.toml repeat the run exactly."""
+    import tomllib
+
+    (tmp_path / "scenario.toml").write_text(
+        'vehicle = "6dof"\nduration_s = 20.0\nfs_hz = 100.0\nprofile_family = "german"\n')
+    (tmp_path / "score.toml").write_text('bands = ["D1"]\n')
+    args = ["robustness", "--layouts", "augmented", "--truths", "in-class,env-default",
+            "--scenarios", "1", "--quiet"]
+    files = ["--scenario", str(tmp_path / "scenario.toml"), "--score",
+             str(tmp_path / "score.toml")]
+    assert main([*args, *files, "--out", str(tmp_path / "first")]) == 0
+    run = tmp_path / "first" / "robustness"
+    per_seed = pd.read_parquet(run / "per_scenario.parquet")
+    family = dict(zip(per_seed["truth"], per_seed["family"], strict=True))
+    assert family == {"in-class": "sussman", "env-default": "german"}
+    recorded = tomllib.loads((run / "scenario.toml").read_text())
+    assert recorded["vehicle"] == "6dof" and recorded["fs_hz"] == 100.0
+    assert tomllib.loads((run / "score.toml").read_text())["bands"] == ["D1"]
+    again = ["--scenario", str(run / "scenario.toml"), "--processing",
+             str(run / "processing.toml"), "--score", str(run / "score.toml")]
+    assert main([*args, *again, "--out", str(tmp_path / "again")]) == 0
+    pd.testing.assert_frame_equal(
+        per_seed, pd.read_parquet(tmp_path / "again" / "robustness" / "per_scenario.parquet"),
+        check_exact=True)
+
+
 def test_bad_arguments_exit_with_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\nsites = ["Z1", "bogie9_centre"]\n')
@@ -96,6 +124,17 @@ def test_optimize_methods_write_their_results(tmp_path, method):
         assert len(pareto) >= 1 and pareto["sensor_cost"].is_monotonic_increasing
     if method not in ("random", "greedy", "optuna-tpe", "optuna-nsga2"):
         assert len(evaluations) == 1  # a classical criterion proposes one layout
+
+
+def test_maskable_ppo_logs_to_tensorboard(tmp_path, capsys):
+    logs = tmp_path / "tb"
+    assert main(["optimize", "--method", "maskable-ppo", "--budget", "4", "--sensors", "2",
+                 "--scenarios", "1", "--tensorboard", str(logs), "--out", str(tmp_path),
+                 *SMALL]) == 0
+    assert list(logs.rglob("events.out.tfevents.*"))  # SB3's own logger wrote its events
+    assert main(["optimize", "--method", "random", "--budget", "2", "--sensors", "2",
+                 "--tensorboard", str(logs), "--out", str(tmp_path), *SMALL]) == 2
+    assert "--tensorboard applies to --method maskable-ppo" in capsys.readouterr().err
 
 
 def _completed_trials(db, name):
