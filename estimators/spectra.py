@@ -291,7 +291,7 @@ def correlation_matrix(x: np.ndarray, max_lag: int) -> np.ndarray:
     (t, t + n) is counted once. One FFT per block covers all channels.
     """
     n, n_ch = x.shape
-    block = max(max_lag, 256)
+    block = max(4 * max_lag, 4096)
     nfft = scipy.fft.next_fast_len(block + max_lag + 1, real=True)
     accumulator = np.zeros((nfft // 2 + 1, n_ch, n_ch), dtype=complex)
     for start in range(0, n, block):

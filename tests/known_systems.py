@@ -32,9 +32,33 @@ def chain(n=6, m=100.0, k=1e6, zeta=0.02):
     return mass, damping, stiffness
 
 
-def chain_recording(seed, duration=600.0, fs=200.0, noise=0.05):
-    """Accelerations of the chain under uncorrelated white forces at every DOF (exact ZOH)."""
-    mass, damping, stiffness = chain()
+#: The two peer-benchmark chains (issue 19): 6 DOF (3.8-31 Hz) and 10 DOF (1.48-19.6 Hz).
+CHAINS = {"6dof": {"n": 6, "k": 1e6, "duration": 600.0, "noise": 0.05},
+          "10dof": {"n": 10, "k": 3.87e5, "duration": 300.0, "noise": 0.10}}
+
+
+def chain_recording(seed, duration=600.0, fs=200.0, noise=0.05, n=6, k=1e6):
+    """Accelerations of a fixed-free chain of n masses of 100 kg and springs k [N/m], 2 %
+    modal damping, under uncorrelated white forces at every DOF (exact ZOH), with white
+    measurement noise of ``noise`` × each channel's RMS."""
+    return state_space_recording(*chain(n=n, k=k), seed, duration, fs, noise)
+
+
+def close_pair_system(f_hz=(5.0, 5.1), zeta=0.02, n_dof=4, other_hz=(2.0, 9.0)):
+    """M = I, K = Φ diag(ω²) Φᵀ with orthonormal Φ: two modes 2 % apart (``f_hz``) among
+    ``other_hz``, modal damping ``zeta``; returns (mass, damping, stiffness)."""
+    freqs = np.sort(np.array([*f_hz, *other_hz], dtype=float))[:n_dof]
+    phi, _ = np.linalg.qr(np.random.default_rng(7).standard_normal((n_dof, n_dof)))
+    w = 2 * np.pi * freqs
+    stiffness = phi @ np.diag(w**2) @ phi.T
+    damping = phi @ np.diag(2 * zeta * w) @ phi.T
+    return np.eye(n_dof), damping, stiffness
+
+
+def state_space_recording(mass, damping, stiffness, seed, duration=600.0, fs=200.0,
+                          noise=0.05):
+    """Accelerations under uncorrelated white forces at every DOF (exact ZOH), plus white
+    measurement noise of ``noise`` × each channel's RMS; returns (y, (M, C, K))."""
     n = mass.shape[0]
     m_inv = np.linalg.inv(mass)
     a = np.block([[np.zeros((n, n)), np.eye(n)], [-m_inv @ stiffness, -m_inv @ damping]])

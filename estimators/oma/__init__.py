@@ -1,6 +1,8 @@
-"""Operational modal analysis: pLSCF (classic and correlated inputs), SSI-cov, FDD,
-stabilisation diagrams, automatic mode selection, and grey-box model updating."""
+"""Operational modal analysis: one-call automatic OMA (:func:`identify_modes`), pLSCF
+(classic, poly-reference and correlated inputs), SSI-cov, FDD, stabilisation diagrams,
+automatic mode selection, and grey-box model updating."""
 
+from estimators.oma.automatic import identify_modes
 from estimators.oma.fdd import fdd
 from estimators.oma.model_update import ModelUpdate, update_model
 from estimators.oma.plscf import CorrelatedInputs, plscf
@@ -20,6 +22,7 @@ __all__ = [
     "Stabilisation",
     "StabilityCriteria",
     "fdd",
+    "identify_modes",
     "plscf",
     "refine_modes",
     "select_modes",

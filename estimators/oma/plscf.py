@@ -35,6 +35,7 @@ import scipy.fft
 
 from estimators.errors import EstimatorValueError
 from estimators.oma.lscf_reduction import ReducedLSCF
+from estimators.oma.polyreference import ReducedMatrixLSCF, companion_roots, participation
 from estimators.oma.stabilisation import (
     PoleSet,
     Stabilisation,
@@ -286,11 +287,15 @@ def plscf(spectra: SpectralMatrix, orders: Sequence[int], *, band_hz=None,
     pole_sets = []
     if denominator == "common":
         problem = ReducedLSCF(model_basis.matrix(s_axis, orders[-1]), g, entries, weight)
+    else:
+        problem = ReducedMatrixLSCF(model_basis.matrix(s_axis, orders[-1]), g, s, weight)
     for p in orders:
         if denominator == "matrix":
-            lam, numerators = _solve_order_matrix(p, model_basis, s_axis, g, s * 1.0, weight)
+            alpha, beta = problem.solve(p)
+            z = companion_roots(alpha)
+            lam = np.log(z.astype(complex)) / model_basis.step_s
             poles, idx, real = split_poles(lam + beta_window, (lo, hi))
-            shapes = _matrix_shapes(lam[idx], idx, numerators, p, g, inputs, model_basis)
+            shapes = _matrix_shapes(lam[idx], z[idx], alpha, beta, g, inputs, model_basis)
         else:
             alpha = problem.denominator(p)
             lam = model_basis.roots(alpha) + beta_window
@@ -298,9 +303,17 @@ def plscf(spectra: SpectralMatrix, orders: Sequence[int], *, band_hz=None,
             shapes = _shapes(poles, problem, alpha, g, inputs, model_basis, n_o, n_r,
                              active)
         pole_sets.append(PoleSet(p, poles, shapes, real))
-    return Stabilisation("plscf" if inputs is None else "plscf-correlated",
-                         label_poles(pole_sets, criteria), spectra.fs_hz, (float(lo), float(hi)),
-                         criteria, info)
+    # Stability is judged on the poles as fitted, before the window's known decay β is added
+    # back: the fit's error is a fraction of the windowed damping, and relative to the
+    # corrected one it would be amplified by (ζω + β)/ζω (4-5x for a 1.5 Hz mode with
+    # ζ = 0.02 under the automatic window), failing stable modes.
+    fitted = label_poles([PoleSet(ps.order, ps.poles_rad_s - beta_window, ps.shapes,
+                                  ps.real_poles_rad_s - beta_window) for ps in pole_sets],
+                         criteria)
+    labelled = tuple(PoleSet(ps.order, ps.poles_rad_s, ps.shapes, ps.real_poles_rad_s,
+                             raw.labels) for ps, raw in zip(pole_sets, fitted, strict=True))
+    return Stabilisation("plscf" if inputs is None else "plscf-correlated", labelled,
+                         spectra.fs_hz, (float(lo), float(hi)), criteria, info)
 
 
 def _shapes(poles, problem, alpha, g, inputs, model_basis, n_o, n_r, active) -> np.ndarray:
@@ -334,57 +347,16 @@ def _modulating_at_poles(g, inputs, poles) -> np.ndarray:
     return inputs.modulating(np.abs(poles.imag) / (2 * np.pi), s=poles)
 
 
-def _solve_order_matrix(p: int, model_basis: _Basis, s_axis: np.ndarray, g: np.ndarray,
-                        spectra: np.ndarray, weight: np.ndarray) -> tuple[np.ndarray, dict]:
-    """Right matrix-fraction (poly-reference) denominator of degree p, with α_p = I.
-
-    For output o: Σ_j g_j N_jo(Ω) − S_o,:(ω) A(Ω) = 0 (1 × n_ref). The numerators are
-    eliminated by the QR of the common regressor X = [g_j Ωʳ]; the reduced problem
-    Z [α_0; …; α_{p−1}] = −Z_p for all n_ref columns is solved by least squares. Poles are the
-    eigenvalues of the block companion matrix, whose eigenvectors start with the
-    participation vectors l (A(z) l = 0).
-    """
-    n_f, n_o, n_ref = spectra.shape
-    powers = model_basis.matrix(s_axis, p)  # (n_f, p+1)
-    x = (weight[:, None, None] * g.T[:, :, None] * powers[:, None, :]).reshape(n_f, -1)
-    q, r_x = np.linalg.qr(np.vstack([x.real, x.imag]))
-    # Y_o columns ordered (r, q_ref): −w S_o,q Ωʳ
-    y = -(weight[:, None, None, None] * spectra[:, :, None, :] * powers[:, None, :, None])
-    y = y.reshape(n_f, n_o, (p + 1) * n_ref)
-    y_real = np.concatenate([y.real, y.imag], axis=0)  # (2n_f, n_o, (p+1) n_ref)
-    n_rows = y_real.shape[0]
-    flat = y_real.reshape(n_rows, -1)
-    projection_flat = q.T @ flat
-    residual = (flat - q @ projection_flat).reshape(n_rows, n_o, -1)
-    stacked = np.transpose(residual, (1, 0, 2)).reshape(-1, (p + 1) * n_ref)
-    r_y = np.linalg.qr(stacked, mode="r")
-    free = p * n_ref
-    alpha_free = np.linalg.lstsq(r_y[:, :free], -r_y[:, free:], rcond=None)[0]  # (p n_ref, n_ref)
-    alpha = np.vstack([alpha_free, np.eye(n_ref)])  # rows (r, q): α_r[q, c]
-    blocks = alpha.reshape(p + 1, n_ref, n_ref)
-    companion = np.zeros((p * n_ref, p * n_ref))
-    companion[: (p - 1) * n_ref, n_ref:] = np.eye((p - 1) * n_ref)
-    for r in range(p):
-        companion[(p - 1) * n_ref:, r * n_ref:(r + 1) * n_ref] = -blocks[r]
-    z, vectors = np.linalg.eig(companion)
-    lam = np.log(z.astype(complex)) / model_basis.step_s
-    participation = vectors[:n_ref]  # l for each pole
-    rhs = -(projection_flat.reshape(-1, n_o, (p + 1) * n_ref) @ alpha)  # (J(p+1), n_o, n_ref)
-    beta = np.linalg.solve(r_x, rhs.reshape(rhs.shape[0], -1)).reshape(rhs.shape)
-    return lam, {"participation": participation, "beta": beta}
-
-
-def _matrix_shapes(poles, idx, numerators, p, g, inputs, model_basis) -> np.ndarray:
+def _matrix_shapes(raw_poles, z, alpha, beta, g, inputs, model_basis) -> np.ndarray:
     """ψ ∝ Σ_j g_j(λ) N_j(z) l at each pole (right matrix fraction; l the participation
-    vector, A(z) l = 0); unit norm."""
-    n_o = numerators["beta"].shape[1]
-    if poles.size == 0:
+    vector, A(z) l = 0); unit norm. ``raw_poles`` are the fitted poles before any window
+    correction, ``z`` their roots in the basis."""
+    n_o = beta.shape[2]
+    if raw_poles.size == 0:
         return np.zeros((n_o, 0), complex)
-    n_j = g.shape[0]
-    beta = numerators["beta"].reshape(n_j, p + 1, *numerators["beta"].shape[1:])
-    basis_at_poles = model_basis.matrix(poles, p)  # (n_poles, p+1)
-    gp = _modulating_at_poles(g, inputs, poles)
+    p = alpha.shape[0] - 1
+    basis_at_poles = model_basis.matrix(raw_poles, p)  # (n_poles, p+1)
+    gp = _modulating_at_poles(g, inputs, raw_poles)
     numerator = np.einsum("ji,ir,jroq->ioq", gp, basis_at_poles, beta)  # (n_poles, n_o, n_ref)
-    participation = numerators["participation"][:, idx]  # (n_ref, n_poles)
-    shapes = np.einsum("ioq,qi->oi", numerator, participation)
+    shapes = np.einsum("ioq,qi->oi", numerator, participation(alpha, z))
     return shapes / np.linalg.norm(shapes, axis=0, keepdims=True)

@@ -6,8 +6,9 @@ damping lies in ``damping_range`` (up to ζ = 0.6 by default: vehicle suspension
 cluster when its frequency is within ``cluster_df`` and its shape within ``cluster_min_mac``
 of the cluster's. Clusters present in at least ``min_orders_fraction`` of the orders are modes;
 their frequency and damping are the medians over the cluster, the spread its standard
-deviation, and the shape the one at the highest order. Real stable poles recurring the same
-way are reported apart as source poles (e.g. f₀ of a Sussman track spectrum).
+deviation, and the shape the phase-aligned mean of its members' unit shapes. Real stable
+poles recurring the same way are reported apart as source poles (e.g. f₀ of a Sussman track
+spectrum).
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from estimators.errors import EstimatorValueError
-from estimators.metrics import mac
 from estimators.oma.stabilisation import LABELS, Stabilisation
 
 
@@ -64,6 +64,10 @@ class ModalEstimate:
     unobserved_hz : ndarray
         Frequencies [Hz] of modes the method knows of but did not report, because the
         channels do not see them or the data do not constrain them (model-based methods).
+    settings : dict
+        The settings an automatic identification chose (:func:`estimators.oma.identify_modes`):
+        band, decimation, orders, block rows or spectra, references, times [s]; empty when the
+        caller chose them.
     """
 
     frequencies_hz: np.ndarray
@@ -77,6 +81,7 @@ class ModalEstimate:
     message: str = ""
     criteria: SelectionCriteria = field(default_factory=SelectionCriteria)
     unobserved_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    settings: dict = field(default_factory=dict)
 
     @classmethod
     def empty(cls, reason: str, *, n_channels: int, method: str,
@@ -100,26 +105,37 @@ class ModalEstimate:
 
 
 def _cluster(values, shapes, orders, criteria):
-    """Greedy clustering of (f, ζ, shape, order) sorted by frequency."""
+    """Greedy clustering of (f, ζ, shape, order) sorted by frequency.
+
+    A cluster's reference frequency is the median of its members and its reference shape the
+    phase-aligned mean of their unit shapes, both refreshed when one joins; shapes are compared
+    by MAC on unit-norm vectors (one dot product each).
+    """
+    norms = np.linalg.norm(shapes, axis=0)
+    unit = shapes / np.where(norms > 0, norms, 1.0)[None, :]
     clusters: list[dict] = []
     for k in np.argsort(values[:, 0]):
         f, zeta = values[k]
         best = None
         for c in clusters:
-            f_c = np.median(c["f"])
-            if abs(f - f_c) / f_c < criteria.cluster_df and \
-                    mac(shapes[:, k], c["shape"])[0, 0] >= criteria.cluster_min_mac:
+            if abs(f - c["median"]) / c["median"] < criteria.cluster_df and \
+                    abs(np.vdot(c["unit"], unit[:, k])) ** 2 >= criteria.cluster_min_mac:
                 best = c
                 break
         if best is None:
-            clusters.append({"f": [f], "zeta": [zeta], "orders": {orders[k]},
-                             "shape": shapes[:, k], "top": orders[k]})
+            clusters.append({"f": [f], "zeta": [zeta], "orders": {orders[k]}, "median": f,
+                             "unit": unit[:, k], "sum": unit[:, k].copy()})
         else:
             best["f"].append(f)
             best["zeta"].append(zeta)
             best["orders"].add(orders[k])
-            if orders[k] >= best["top"]:
-                best["top"], best["shape"] = orders[k], shapes[:, k]
+            best["median"] = float(np.median(best["f"]))
+            # phase-aligned running mean of the members' unit shapes
+            inner = np.vdot(best["sum"], unit[:, k])
+            best["sum"] += unit[:, k] * (np.conj(inner) / abs(inner) if inner else 1.0)
+            best["unit"] = best["sum"] / np.linalg.norm(best["sum"])
+    for c in clusters:
+        c["shape"] = c["unit"]
     return clusters
 
 

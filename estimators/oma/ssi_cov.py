@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.linalg
 
 from estimators.errors import EstimatorValueError
 from estimators.oma.stabilisation import (
@@ -68,14 +69,30 @@ def ssi_cov(x: object, fs_hz: float, *, n_block_rows: int, orders: Sequence[int]
         )
     r = correlation_matrix(x, 2 * i)[:, :, refs]  # (2i+1, n_ch, n_ref)
     toeplitz = np.block([[r[i + a - b] for b in range(i)] for a in range(i)])
-    u, sv, _ = np.linalg.svd(toeplitz, full_matrices=False)
+    # The leading left singular vectors of T are the eigenvectors of T Tᵀ (symmetric,
+    # (i·n_ch)²): a partial symmetric eigensolver is 3-4x faster than the full SVD, and the
+    # squared condition number is harmless for the retained part (σ_n/σ_1 >> 1e-8).
+    gram = toeplitz @ toeplitz.T
+    top = orders[-1]
+    eigenvalues, vectors = scipy.linalg.eigh(gram, subset_by_index=[gram.shape[0] - top,
+                                                                     gram.shape[0] - 1])
+    sv = np.sqrt(np.maximum(eigenvalues[::-1], 0.0))
+    u = vectors[:, ::-1]
     dt = 1.0 / fs_hz
     band = band_hz if band_hz is not None else (0.0, fs_hz / 2)
+    # Shift invariance O↑ A = O↓ for every order from one QR at the largest: the leading n
+    # columns of O↑ = Q R are Q[:, :n] R[:n, :n], so A_n = R[:n, :n]⁻¹ (Qᵀ O↓)[:n, :n].
+    observability = u[:, :top] * np.sqrt(sv[:top])[None, :]
+    q_up, r_up = np.linalg.qr(observability[:-n_ch])
+    projected = q_up.T @ observability[n_ch:]
     pole_sets = []
     for order in orders:
-        obs = u[:, :order] * np.sqrt(sv[:order])[None, :]
-        c = obs[:n_ch]
-        a = np.linalg.lstsq(obs[:-n_ch], obs[n_ch:], rcond=None)[0]
+        c = observability[:n_ch, :order]
+        if order <= r_up.shape[0]:
+            a = scipy.linalg.solve_triangular(r_up[:order, :order], projected[:order, :order])
+        else:  # fewer shifted rows than states (one channel at the largest order)
+            a = np.linalg.lstsq(observability[:-n_ch, :order], observability[n_ch:, :order],
+                                rcond=None)[0]
         mu, phi = np.linalg.eig(a)
         lam = np.log(mu.astype(complex)) / dt
         poles, idx, real = split_poles(lam, band)
