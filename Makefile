@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint bench bench-search clean
+.PHONY: demo test test-fast lint bench bench-search bench-peers clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -35,6 +35,13 @@ bench: $(STAMP)
 
 bench-search: $(STAMP)
 	OMP_NUM_THREADS=1 $(PY) benchmarks/bench_layout_search.py
+
+# railenv's identify_modes against pyOMA2 and koma on the same chains (one BLAS thread each);
+# SEEDS=20 for the paired figures of the README (pyOMA2 takes ~10 s per record).
+SEEDS ?= 5
+bench-peers: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[peers]'
+	$(ONE_THREAD) $(PY) benchmarks/bench_peers.py --seeds $(SEEDS)
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -31,7 +31,7 @@ def _true_psd(scenario, rail: str = "left"):
 def _figures(folder, scenario, layouts: dict, processing: ProcessingConfig) -> list:
     paths = []
     classic = evaluate_on(layouts["poor"], ProcessingConfig.default_for(
-        scenario.nominal, oma_method="ssi_cov", max_order=40), scenario)
+        scenario.nominal, oma_method="ssi_cov"), scenario)
     if classic.identification.stabilisation is not None:
         paths.append(plot_stabilisation(classic.identification.stabilisation,
                                         folder / "stabilisation_ssi_cov_poor.png",

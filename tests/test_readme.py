@@ -28,6 +28,11 @@ def _check_values(ns: dict) -> None:
     from railenv.standards.en13848 import compare
 
     car = ns["car"]
+    # one-call OMA on the 3-DOF chain: every mode within 1 % (measured 0.3 % SSI, 0.2 % pLSCF)
+    chain_hz = np.sqrt(np.linalg.eigvalsh(ns["K"] / 100.0)) / (2 * np.pi)
+    for estimate in (ns["estimate"], ns["plscf_estimate"]):
+        assert estimate.n_modes == 3, estimate.message
+        assert np.allclose(estimate.frequencies_hz, chain_hz, rtol=0.01)
     assert ns["h"].shape == (500, 17, 8)  # (n_f, n_dof, n_contacts) of the 17-DOF car
     # classic/correlated pLSCF on noisy Welch spectra: nothing stable, and the message says why
     nothing = select_modes(ns["stab"])

@@ -1,31 +1,32 @@
 """Operational modal analysis in one call: every setting chosen from the data.
 
 :func:`identify_modes` takes a recording and returns a :class:`ModalEstimate`; the choices it
-made are in ``estimate.settings``. The rules, from the record (N samples at f_s over T = N/f_s
-seconds, n_ch channels) and the band:
+made are in ``estimate.settings``. The rules, from the record (N samples at f_s, n_ch
+channels) and the band:
 
-* **Band.** Unless ``band_hz`` is given: the peaks of the channels' summed, power-normalised
-  Welch auto-spectra (≥ 6 dB prominence over a 1/6-octave neighbourhood), from 0.7 × the lowest
-  to 1.25 × the highest peak, inside [10/T, 0.4 f_s]. The peaks f_low, f_high also set the
-  rules below; with a given band they are its edges.
-* **Decimation** (SSI-cov, pLSCF): q = ⌊f_s / (4 f_hi)⌋ by polyphase filtering
-  (``scipy.signal.resample_poly``), so the band's top is at ≤ 0.25 f_s′ where the
-  anti-alias filter is flat and the discrete poles stay well inside the unit circle's upper
-  half.
-* **Orders** from the channel count: 2, 4, …, n_max with n_max = clip(8 n_ref, 40, 120) (eight
-  times the modes the references can tell apart, for spurious poles to settle on).
-* **SSI-cov block rows**: i = max(⌈n_max / n_ref⌉ + 1, ⌈f_s′ / (2 f_low)⌉): the correlation
-  window i/f_s′ spans half a period of the lowest mode (20 block rows at 200 Hz are 0.1 s, not
-  enough for a 1.5 Hz mode: 2 of 5 seeds on the 10-DOF chain), capped at n_ch·i ≤ 600 and
-  i ≤ N′/50.
+* **Band.** Unless ``band_hz`` is given: the peaks (≥ 6 dB prominence) of the channels'
+  summed, power-normalised auto-spectra (Hann, ≥ 32 averages), from a third of the lowest peak
+  f_low to 1.25 × the highest, inside [10/T, 0.4 f_s]. The lower margin is wide because a
+  least-squares fit is poor near the band's edge (pLSCF missed the 1.48 Hz mode of the 10-DOF
+  chain in 1-4 of 5 seeds with the edge at 0.7 f_low). With a given band, f_low is its low edge.
+* **Decimation** by polyphase filtering (``scipy.signal.resample_poly``) to q =
+  ⌊f_s c / f_hi⌋: SSI-cov keeps c = 1/8 (eight samples per period of the band's top: halving
+  the rate of the 10-DOF chain raised its damping error from 6.2 % to 7.1 %), pLSCF c = 1/4
+  (its z basis at the sampling step is better conditioned when the band spans more of the
+  unit circle).
+* **SSI-cov**: orders 2, 4, …, clip(8 n_ref, 40, 120); block rows i = max(n_max/n_ref + 1,
+  ⌈0.75 f_s′/f_low⌉) so the correlation window spans 0.75 periods of the lowest mode (20 block
+  rows at 200 Hz, 0.15 periods of a 1.5 Hz mode, found it in 2 of 5 seeds), capped at a
+  400-row block Hankel matrix (its eigen-decomposition stays near 0.02 s) and N′/50.
 * **pLSCF**: positive power spectra (PolyMAX practice) from the correlations up to lag L with
-  an exponential window. The lag window must let the slowest-decaying mode die out, whose
-  correlation decays as e^{−ζ ω t}: L Δt = 3 / (ζ_min ω_low) with the expected smallest damping
-  ``expected_damping`` (default 0.01), clipped to [f_s′/f_low·4, N′/20] lags (twenty-fold
-  averaging of every correlation value); the window falls to e^{−2} at the last lag, and its
-  decay β is removed from the poles. Poly-reference (matrix-denominator) model of degree
-  d = 2 … ⌈n_max / n_ref⌉ with n_ref references (every channel up to 8, else the 8 strongest).
-* **FDD**: Welch with the resolution f_low ζ_min / 2 (or at least 64 averages).
+  L Δt = 1 / (ζ_e ω_low), one decay time of the lowest mode at the expected damping ζ_e
+  (``expected_damping``, default 0.02), clipped to [64, N′/20] lags; an exponential window
+  falling to e⁻⁴ at lag L, its decay removed from the poles (stability is judged before the
+  removal). Poly-reference (matrix-denominator) model with every channel as reference up to
+  12 (else the strongest 12), degrees 2 … max(12, ⌈120 / n_ref⌉); stability 1 % in frequency,
+  10 % in damping, MAC 0.95 (one degree adds n_ref poles, so the poles move more between
+  consecutive models than between SSI orders).
+* **FDD**: Welch with the resolution f_low ζ_e / 2, but at least 32 averages.
 
 Selection is :func:`select_modes` with its defaults on the chosen band.
 """
@@ -91,12 +92,12 @@ def identify_modes(x: object, fs_hz: float, *, method: str = "ssi_cov", band_hz=
     band_hz : (float, float), optional
         Band of interest [Hz]; by default found from the spectral peaks (module docstring).
     references : sequence of int, optional
-        Reference channels (default: all for SSI; up to 8 for pLSCF).
+        Reference channels (default: all for SSI; up to 12 for pLSCF).
     max_order : int, optional
         Largest model order (default from the references' count).
     expected_damping : float
-        Smallest damping ratio expected, in (0, 0.5]; sets the pLSCF lag window and the FDD
-        resolution.
+        Damping ratio expected of the lowest mode, in [1e-4, 0.5]; sets the pLSCF lag window
+        and the FDD resolution.
     criteria : StabilityCriteria, optional
     selection : SelectionCriteria, optional
 
@@ -206,7 +207,8 @@ def _band(x, fs, band_hz, settings) -> tuple[tuple[float, float], float, float]:
             f"{0.4 * fs:.3g} Hz: give band_hz (the record may be noise only, or too short)")
     f_low, f_high = float(peaks.min()), float(peaks.max())
     band = (max(f_low / 3, floor), min(1.25 * f_high, 0.4 * fs))
-    settings.update(band_hz=band, band_from="spectral peaks", peaks_hz=tuple(peaks.round(3)))
+    settings.update(band_hz=band, band_from="spectral peaks",
+                    peaks_hz=tuple(float(p) for p in peaks))
     return band, f_low, f_high
 
 

@@ -218,12 +218,19 @@ def plscf(spectra: SpectralMatrix, orders: Sequence[int], *, band_hz=None,
     denominator : {"common", "matrix"}
         ``common``: one scalar denominator for every entry (LSCF; an order-n model has n
         poles). ``matrix``: the poly-reference right matrix-fraction model S_o,: = N_o A⁻¹
-        with an n_ref × n_ref matrix polynomial A (PolyMAX; degree n gives n·n_ref poles).
-        Experimental: on the 6-DOF case 1 it identifies every mode (z basis only), and with
-        delayed inputs returns each pole twice, with the same shape. It cannot separate the
-        coincident bogie-pitch pair, and no model can from these spectra: one rail process
-        reaches both bogies as delayed copies, so the spectra's residue at the double pole
-        has rank 1 (one combination of the pair; tested against the predicted one).
+        with an n_ref × n_ref matrix polynomial A (PolyMAX; ``orders`` are then degrees, and
+        degree n gives n·n_ref poles; z basis only), solved for every degree from one pass
+        over the lines (:mod:`estimators.oma.polyreference`). On measured half spectra it is
+        what :func:`estimators.oma.identify_modes` uses; on exact half spectra it returns each
+        pole once, to rounding (``tests/test_identify_modes.py``). It cannot separate the
+        coincident bogie-pitch pair under delayed inputs, and no model can from these spectra:
+        one rail process reaches both bogies as delayed copies, so the spectra's residue at
+        the double pole has rank 1 (the pair comes out as two poles with the same shape, the
+        predicted combination).
+
+    Stability labels compare the poles as fitted, before the exponential window's decay is
+    added back (the window's share of the fitted damping would otherwise amplify each
+    order's scatter).
 
     Returns
     -------

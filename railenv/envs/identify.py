@@ -8,12 +8,14 @@ true vehicle, track family, class or coherence.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from estimators.errors import EstimatorValueError
-from estimators.oma import CorrelatedInputs, plscf, select_modes, ssi_cov
+from estimators.oma import CorrelatedInputs, SelectionCriteria, plscf, select_modes
+from estimators.oma.automatic import automatic_stabilisation
 from estimators.oma.model_update import update_model
 from estimators.oma.selection import ModalEstimate
 from estimators.screening import screen_channels
@@ -39,6 +41,8 @@ BAND_MIN_HZ = 0.3
 UPDATE_BAND_MIN_HZ = 0.1
 #: The anti-alias filter is flat up to this fraction of the (decimated) rate.
 FLAT_FRACTION = 0.4
+#: Largest order of the correlated-input pLSCF models when ``max_order`` is automatic.
+CORRELATED_MAX_ORDER = 24
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,17 +154,22 @@ def identify(recording, processing: ProcessingConfig, vehicle, coherence=None,
         if method == "model_update":
             update = run_update()
             modal = update.modal
+        elif method in ("ssi_cov", "plscf_classic"):
+            # the automatic settings of identify_modes, on the undecimated record and the band
+            auto_band = (BAND_MIN_HZ, min(processing.band_max_hz,
+                                          FLAT_FRACTION * recording.fs_hz))
+            stabilisation, settings = automatic_stabilisation(
+                recording.data, recording.fs_hz, method=method.removesuffix("_classic"),
+                band_hz=auto_band, max_order=processing.max_order or None)
+            modal = dataclasses.replace(
+                select_modes(stabilisation, SelectionCriteria(band_hz=auto_band)),
+                settings=settings)
         else:
-            orders = list(range(4, processing.max_order + 1, 2))
-            if method == "ssi_cov":
-                block_rows = max(2, -(-processing.max_order // n_ch) + 1)
-                stabilisation = ssi_cov(x, fs, n_block_rows=block_rows, orders=orders,
-                                        band_hz=band)
-            else:
-                inputs = None if method == "plscf_classic" else \
-                    CorrelatedInputs.from_vehicle(vehicle, speed, coherence)
-                route = "lag_offset" if method == "plscf_lag_offset" else "modulated"
-                stabilisation = plscf(spectra, orders, band_hz=band, inputs=inputs, route=route)
+            top = processing.max_order or CORRELATED_MAX_ORDER
+            inputs = CorrelatedInputs.from_vehicle(vehicle, speed, coherence)
+            route = "lag_offset" if method == "plscf_lag_offset" else "modulated"
+            stabilisation = plscf(spectra, list(range(4, top + 1, 2)), band_hz=band,
+                                  inputs=inputs, route=route)
             modal = select_modes(stabilisation)
     except (EstimatorValueError, np.linalg.LinAlgError) as error:
         modal = ModalEstimate.empty(f"{method} failed: {error}", n_channels=n_ch,

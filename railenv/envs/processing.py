@@ -34,7 +34,7 @@ PROCESSING_OPTIONS: dict[str, tuple] = {
     "overlap": (0.0, 0.5, 0.75),
     "exp_window": (0.0, 0.5, 2.0),
     "oma_method": OMA_METHODS,
-    "max_order": (16, 24, 32, 40),
+    "max_order": (0, 16, 24, 32, 40),
     "band_max_hz": (12.0, 25.0, 40.0),
     "decimation": (1, 2, 4),
     "track_estimator": TRACK_ESTIMATORS,
@@ -65,7 +65,11 @@ class ProcessingConfig:
         ``plscf_correlated`` (the modulated model of eq. 2.88) or ``plscf_lag_offset``
         (half spectra from correlations beyond the largest axle delay).
     max_order : int
-        Largest model order of the stabilisation diagram (orders 4, 6, …, max_order).
+        Largest model order of the stabilisation diagram. 0 (default): automatic, as
+        :func:`estimators.oma.identify_modes` chooses it from the channel count (``ssi_cov``
+        and ``plscf_classic`` run through it, with their block rows, lag window and
+        decimation from the band; the correlated-input pLSCF models use orders 4, 6, …, 24).
+        An integer: orders up to it.
     band_max_hz : float
         Upper end of the identification band [Hz]; clipped to 0.4 × the decimated rate,
         where the anti-alias filter is still flat.
@@ -102,7 +106,7 @@ class ProcessingConfig:
     overlap: float = 0.5
     exp_window: float = 0.0
     oma_method: str = "model_update"
-    max_order: int = 24
+    max_order: int = 0
     band_max_hz: float = 25.0
     decimation: int = 4
     track_estimator: str = "source_fit"
@@ -123,7 +127,9 @@ class ProcessingConfig:
                        integer=True)
         check_in_range("ProcessingConfig.overlap", self.overlap, 0.0, 0.9)
         check_in_range("ProcessingConfig.exp_window", self.exp_window, 0.0, 10.0)
-        check_in_range("ProcessingConfig.max_order", self.max_order, 4, 120, integer=True)
+        if self.max_order != 0:  # an integer, not None: vector envs stack it in their infos
+            check_in_range("ProcessingConfig.max_order (0: automatic)", self.max_order, 4,
+                           120, integer=True)
         check_in_range("ProcessingConfig.band_max_hz", self.band_max_hz, 1.0, 1000.0)
         check_in_range("ProcessingConfig.decimation", self.decimation, 1, 16, integer=True)
         check_in_range("ProcessingConfig.prior_scatter", self.prior_scatter, 0.0, 1.0)
