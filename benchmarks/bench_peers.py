@@ -100,8 +100,8 @@ def main() -> None:
                          f"{flat['mac'].mean():.4f}",
                          f"{np.mean([r['t_id'] for r in s]):.3f}",
                          f"{np.mean([r['t_sel'] for r in s]):.3f}"))
-    header = ("chain", "method", "seeds with all modes", "mean |Δf|/f [%]",
-              "mean |Δζ|/ζ [%]", "mean MAC", "identification [s]", "selection [s]")
+    header = ("chain", "method", "seeds with all modes", r"mean \|Δf\|/f [%]",
+              r"mean \|Δζ\|/ζ [%]", "mean MAC", "identification [s]", "selection [s]")
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for row in rows:
