@@ -27,6 +27,7 @@ from estimators.track import (
     gonzalez_extract,
     gonzalez_model_calibration,
     source_fit_psd,
+    updated_model_profile,
 )
 from railenv.antialias import spectral_decimate
 from railenv.envs.processing import ProcessingConfig
@@ -182,6 +183,13 @@ def identify(recording, processing: ProcessingConfig, vehicle, coherence=None,
             track, track_message = source_fit_psd(update, speed, fs), ""
         except EstimatorValueError as error:
             track, track_message = None, f"source_fit: {error}"
+    elif processing.track_estimator == "kalman":
+        try:
+            update = update or run_update()
+            track, track_message = updated_model_profile(
+                recording, vehicle, update, c_dof, c_rail, coherence), ""
+        except EstimatorValueError as error:
+            track, track_message = None, f"kalman: {error}"
     else:
         track, track_message = _track(recording, processing, vehicle, coherence, spectra,
                                       speed, calibration_speed_mps, c_dof, c_rail)

@@ -25,7 +25,8 @@ SPECTRAL_METHODS = ("welch", "correlogram")
 VEHICLE_PARAMETERS = ("group", "element")
 INPUT_SPECTRA = ("spline", "sussman")
 COHERENCE_MODELS = ("bogsjo", "rational", "none")
-TRACK_ESTIMATORS = ("source_fit", "axle_box", "gonzalez", "frf_inversion", "learned")
+TRACK_ESTIMATORS = ("source_fit", "axle_box", "gonzalez", "frf_inversion", "learned",
+                    "kalman")
 
 #: The discrete choices of each setting (the MultiDiscrete action, one entry per field).
 PROCESSING_OPTIONS: dict[str, tuple] = {
@@ -82,7 +83,10 @@ class ProcessingConfig:
         ``gonzalez``: G_out/H_t with H_t from the nominal model at the calibration speed;
         ``frf_inversion``: per-line least squares of eq. 3.21 with the nominal model;
         ``learned``: the torch model saved at ``learned_model`` (``railenv
-        train-estimator``), which needs the sites it was trained on.
+        train-estimator``), which needs the sites it was trained on;
+        ``kalman``: rail profiles from every channel through the updated vehicle model, the
+        fitted input spectrum and noise floors (the optimal linear smoother, the steady-state
+        Kalman filter + RTS smoother; :mod:`estimators.track.model_based`).
     learned_model : str or None
         Folder of a saved learned estimator (band-RMS or PSD model).
     vehicle_parameters : {"element", "group"}

@@ -1,0 +1,222 @@
+"""Rail profiles from every sensor through a vehicle model: the optimal linear smoother.
+
+Model (constant speed V over a block; f temporal frequency): the rail profiles under the
+leading contact, r(t) = [r_L, r_R] (or the centre line of a half car), reach contact c τ_c
+later (τ_c = d_c / V), weighted by the rail(s) it follows. The measured accelerations are
+
+    Y(f) = T(f) R(f) + N(f),   T = (C F(f) + E (j2πf)²) D(f) W,
+
+with F the vehicle's displacement FRF per contact input, C, E the observation of DOFs and
+rail, D = diag(e^{−j2πf τ_c}), W the contact-to-rail weights. Prior: R ~ CN(0, S_R) with
+S_R = S_d(f) [[1, Γ], [Γ, 1]] (S_d the rail input spectrum, Γ the L/R coherence at n = f/V);
+noise N ~ CN(0, diag σ²) (a white floor per channel). The posterior mean and covariance are
+
+    R̂ = S_R Tᴴ (T S_R Tᴴ + S_N)⁻¹ Y,   P = S_R − S_R Tᴴ (T S_R Tᴴ + S_N)⁻¹ T S_R,
+
+the Wiener smoother, which for a stationary, time-invariant state-space model is what a
+Kalman filter followed by a Rauch–Tung–Striebel smoother converges to (the steady-state
+KF+RTS gain, Kailath, Sayed & Hassibi 2000, ch. 7–8): computed line by line, it fuses axle
+boxes, bogies and body, the delays in space included, in a few batched n_ch × n_ch solves.
+Where the vehicle transmits little (long wavelengths seen by accelerometers) it falls back
+on the prior, i.e. it shrinks towards 0; P says by how much, per EN 13848 band.
+
+A speed history is handled block by block: Hann-windowed blocks with 50 % overlap
+(overlap-add), each at its own mean speed; one block when the speed varies by less than 2 %.
+The estimate in time is placed in space with the measured distance, as for axle-box
+integration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.fft
+
+from estimators.errors import EstimatorValueError, check_observation, check_rail_observation
+from estimators.track.estimates import RailProfileEstimate
+from railenv.frf import rail_frf
+from railenv.vehicles.parameter_groups import group_matrices
+
+#: Contact-to-rail weights (left, right) of each contact's rail.
+_RAIL_WEIGHTS = {"left": (1.0, 0.0), "right": (0.0, 1.0), "centre": (0.5, 0.5)}
+#: Relative speed variation below which the record is one block.
+CONSTANT_SPEED_TOLERANCE = 0.02
+#: Block length [s] of a varying-speed record (Hann, 50 % overlap).
+BLOCK_S = 20.0
+#: Coherence cap: Γ = 1 would make the two-rail prior singular.
+MAX_COHERENCE = 0.999
+
+
+def model_profile(recording, vehicle, observation: np.ndarray, *,
+                  rail_observation: np.ndarray | None = None, input_f_hz: np.ndarray,
+                  input_psd: np.ndarray, noise_psd: np.ndarray, coherence=None,
+                  matrices: tuple | None = None, dx_m: float = 0.25) -> RailProfileEstimate:
+    """Rail profiles by the optimal linear smoother on a vehicle model (module docstring).
+
+    Parameters
+    ----------
+    recording : railenv.Recording
+        Accelerations [m/s²] of the channels ``observation`` describes, measured speed [m/s].
+    vehicle : VehicleModel
+        Geometry (contacts, delays) and, unless ``matrices`` is given, the dynamics.
+    observation : ndarray, shape (n_ch, n_dof)
+        C with a = C q̈.
+    rail_observation : ndarray, shape (n_ch, n_contacts), optional
+        E (axle boxes of a model without wheel masses follow the rail).
+    input_f_hz, input_psd : ndarray, shape (n_in,)
+        The rail input spectrum S_d [m²/Hz] (one-sided, temporal, at the record's speed), e.g.
+        ``ModelUpdate.input_f_hz, input_psd``; log-log interpolated, constant beyond its ends.
+    noise_psd : ndarray, shape (n_ch,)
+        White noise floor per channel [(m/s²)²/Hz] (``ModelUpdate.noise_floor``).
+    coherence : callable n [cycles/m] -> Γ, optional
+        L/R coherence assumed (None: independent rails; a half car has one profile and no
+        Γ).
+    matrices : (M, C, K, T1, T2), optional
+        Dynamics to use instead of ``vehicle``'s (the updated model).
+    dx_m : float
+        Output space step [m].
+
+    Returns
+    -------
+    RailProfileEstimate
+        ``info["band_error_std_m"]``: posterior std of the estimate per (rail, EN 13848 band)
+        at the mean speed; ``info["origin_x_m"]`` is the leading contact's x.
+    """
+    data = np.asarray(recording.data, dtype=float)
+    n_ch = data.shape[1]
+    c = check_observation(observation, n_ch, vehicle)
+    e = check_rail_observation(rail_observation, n_ch, vehicle)
+    noise = np.asarray(noise_psd, dtype=float).ravel()
+    if noise.shape != (n_ch,) or np.any(~np.isfinite(noise)) or np.any(noise <= 0):
+        raise EstimatorValueError(
+            f"noise_psd must hold {n_ch} positive noise densities, got {noise_psd!r}")
+    f_in = np.asarray(input_f_hz, dtype=float)
+    s_in = np.asarray(input_psd, dtype=float)
+    good = (f_in > 0) & np.isfinite(s_in) & (s_in > 0)
+    if good.sum() < 2:
+        raise EstimatorValueError("input_psd needs at least two positive values at f > 0")
+    f_in, s_in = f_in[good], s_in[good]
+    speed = np.asarray(recording.speed_mps, dtype=float)
+    if np.any(speed <= 0):
+        raise EstimatorValueError("the speed signal must be > 0 everywhere to map time to space")
+    fs = float(recording.fs_hz)
+    mats = matrices if matrices is not None else (
+        vehicle.mass, vehicle.damping, vehicle.stiffness, vehicle.rail_velocity_gain,
+        vehicle.rail_displacement_gain)
+    rails = _rails(vehicle)
+    weights = np.array([_RAIL_WEIGHTS[ct.rail] for ct in vehicle.contacts])
+    if rails == ("centre",):
+        weights = weights.sum(axis=1, keepdims=True)
+    lp = 0.8 * (0.5 / dx_m) * float(speed.min())
+    model = _Model(c, e, mats, vehicle.contact_lags_m, weights, noise, f_in, s_in, coherence,
+                   lp)
+    centred = data - data.mean(axis=0)
+    if np.ptp(speed) <= CONSTANT_SPEED_TOLERANCE * speed.mean():
+        estimate, variance_f, variance = model.smooth(centred, fs, float(speed.mean()))
+    else:
+        estimate, variance_f, variance = _blocks(model, centred, fs, speed)
+    distance = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) / fs)])
+    grid = np.arange(int(np.floor(distance[-1] / dx_m)) + 1) * dx_m
+    profiles = {rail: np.interp(grid, distance, estimate[:, j]) for j, rail in enumerate(rails)}
+    lead = int(np.argmin(vehicle.contact_lags_m))
+    info = {"origin_x_m": float(vehicle.contacts[lead].x_m), "common_start_m": 0.0,
+            "common_end_m": float(grid[-1]), "mean_speed_mps": float(speed.mean()),
+            "band_error_std_m": _band_std(variance_f, variance, rails, float(speed.mean()))}
+    return RailProfileEstimate(grid, profiles, {}, dx_m, 0.0, lp, info)
+
+
+def updated_model_profile(recording, vehicle, update, observation, rail_observation=None,
+                          coherence=None, *, dx_m: float = 0.25) -> RailProfileEstimate:
+    """:func:`model_profile` with what a :class:`~estimators.oma.ModelUpdate` of ``vehicle``
+    on this recording fitted: the updated dynamics, the input spectrum and the noise floors."""
+    split = group_matrices(vehicle, update.info["parameterisation"])
+    scales = np.array([update.scales[g] for g in split.groups])
+    return model_profile(recording, vehicle, observation, rail_observation=rail_observation,
+                         input_f_hz=update.input_f_hz, input_psd=update.input_psd,
+                         noise_psd=update.noise_floor, coherence=coherence,
+                         matrices=split.assemble(scales), dx_m=dx_m)
+
+
+def _rails(vehicle) -> tuple[str, ...]:
+    if all(ct.rail == "centre" for ct in vehicle.contacts):
+        return ("centre",)
+    return ("left", "right")
+
+
+class _Model:
+    """T(f), the prior and the noise of one vehicle, evaluated per block speed."""
+
+    def __init__(self, c, e, mats, lags_m, weights, noise, f_in, s_in, coherence, lp):
+        self.c, self.e, self.mats, self.lags_m = c, e, mats, np.asarray(lags_m, float)
+        self.weights, self.noise, self.coherence, self.lp = weights, noise, coherence, lp
+        self.log_f, self.log_s = np.log(f_in), np.log(s_in)
+
+    def gain(self, f: np.ndarray, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """Smoother gain G(f) (n_f, n_rails, n_ch) and posterior covariance diagonal
+        (n_f, n_rails)."""
+        acc = rail_frf(*self.mats, f, "acceleration")  # (n_f, n_dof, n_c)
+        h = np.einsum("od,fdc->foc", self.c, acc) + \
+            self.e[None] * (-(2 * np.pi * f) ** 2)[:, None, None]
+        delay = np.exp(-2j * np.pi * f[:, None] * (self.lags_m / speed)[None, :])
+        t = np.einsum("foc,fc,cr->for", h, delay, self.weights)  # (n_f, n_ch, n_r)
+        s_d = np.exp(np.interp(np.log(f), self.log_f, self.log_s))
+        n_r = self.weights.shape[1]
+        prior = np.broadcast_to(np.eye(n_r), (f.size, n_r, n_r)).copy()
+        if n_r == 2:
+            gamma = np.ones(f.size) * 0.0 if self.coherence is None else \
+                np.clip(np.asarray(self.coherence(f / speed), float), -MAX_COHERENCE,
+                        MAX_COHERENCE)
+            prior[:, 0, 1] = prior[:, 1, 0] = gamma
+        prior *= s_d[:, None, None]
+        cross = prior @ np.conj(np.swapaxes(t, 1, 2))  # S_R Tᴴ (n_f, n_r, n_ch)
+        total = t @ cross + np.diag(self.noise)[None]  # T S_R Tᴴ + S_N
+        g = np.swapaxes(np.linalg.solve(total, np.swapaxes(np.conj(cross), 1, 2)), 1, 2)
+        g = np.conj(g)  # (S_R Tᴴ) total⁻¹ with total Hermitian
+        posterior = prior - g @ t @ prior
+        return g, np.real(np.diagonal(posterior, axis1=1, axis2=2))
+
+    def smooth(self, y: np.ndarray, fs: float, speed: float):
+        n = y.shape[0]
+        f = scipy.fft.rfftfreq(n, 1.0 / fs)
+        spectrum = scipy.fft.rfft(y, axis=0)  # (n_f, n_ch)
+        keep = (f > 0) & (f <= self.lp)
+        out = np.zeros((f.size, self.weights.shape[1]), complex)
+        g, variance = self.gain(f[keep], speed)
+        out[keep] = np.einsum("frc,fc->fr", g, spectrum[keep])
+        return scipy.fft.irfft(out, n, axis=0), f[keep], variance
+
+
+def _blocks(model, y, fs, speed):
+    """Overlap-add of Hann-windowed blocks (50 % overlap: the windows sum to one), each
+    smoothed at its own mean speed."""
+    n = y.shape[0]
+    length = min(n, int(BLOCK_S * fs) // 2 * 2)
+    hop = length // 2
+    window = np.hanning(length + 2)[1:-1]
+    starts = list(range(0, max(n - length, 0) + 1, hop))
+    if starts[-1] + length < n:
+        starts.append(n - length)
+    out = np.zeros((n, model.weights.shape[1]))
+    norm = np.zeros(n)
+    variance_f = variance = None
+    for start in starts:
+        part = slice(start, start + length)
+        block, variance_f, variance = model.smooth(y[part] * window[:, None], fs,
+                                                   float(speed[part].mean()))
+        out[part] += block
+        norm[part] += window
+    return out / np.maximum(norm, 1e-12)[:, None], variance_f, variance
+
+
+def _band_std(f, variance, rails, speed) -> dict:
+    """Posterior std [m] of the estimate per (rail, band): √∫ P(f) df over the band's
+    temporal frequencies (one-sided densities)."""
+    from railenv.standards.en13848 import band_edges
+
+    out = {}
+    for band in ("D1", "D2", "D3"):
+        lam_min, lam_max = band_edges(band)
+        inside = (f >= speed / lam_max) & (f <= speed / lam_min)
+        for j, rail in enumerate(rails):
+            out[(rail, band)] = float(np.sqrt(np.trapezoid(variance[inside, j], f[inside]))) \
+                if inside.sum() > 1 else float("nan")
+    return out
