@@ -5,8 +5,12 @@ Checks per channel (x of shape (n_samples, n_channels)):
 * ``missing`` — any NaN or inf sample;
 * ``dropout`` — a run of identical consecutive samples lasting at least ``min_flat_s`` (a live
   accelerometer on a running vehicle never reads exactly the same value for long);
-* ``spikes`` — samples further than ``spike_sigmas`` robust standard deviations
-  (1.4826 × MAD) from the median (Gaussian-like vibration essentially never reaches 10 σ);
+* ``spikes`` — isolated samples further than ``spike_sigmas`` robust standard deviations
+  (1.4826 × MAD) from the median whose two neighbours are both within half that distance
+  (Gaussian-like vibration essentially never reaches 10 σ, and a single-sample spike leaves
+  its neighbours at the vibration's level). The genuine response to a track defect — a dip
+  passes in several samples, rising and falling through its neighbours — is not flagged: at
+  200 Hz a 1.2 m, 5 mm dip at 22 m/s drives an axle box to 20 σ over 2–4 samples in a row;
 * ``clipping`` — at least ``clip_fraction`` of the samples at the channel's extreme value.
 
 Gain errors (thesis 5.5, sensor Z12) are not detectable from one channel alone; they need a
@@ -73,12 +77,14 @@ def screen_channels(x: object, fs_hz: float, *, min_flat_s: float = 0.5,
         if run >= min_flat:
             ok[j], reasons[j] = False, f"dropout: {run / fs_hz:.2f} s of a constant value"
             continue
-        median = np.median(col)
-        sigma = ROBUST_SIGMA * np.median(np.abs(col - median))
+        deviation = np.abs(col - np.median(col))
+        sigma = ROBUST_SIGMA * np.median(deviation)
         if sigma > 0:
-            n_spikes = int(np.sum(np.abs(col - median) > spike_sigmas * sigma))
+            quiet = np.concatenate([[True], deviation < 0.5 * spike_sigmas * sigma, [True]])
+            isolated = (deviation > spike_sigmas * sigma) & quiet[:-2] & quiet[2:]
+            n_spikes = int(np.sum(isolated))
             if n_spikes:
-                ok[j], reasons[j] = False, (f"spikes: {n_spikes} samples beyond "
+                ok[j], reasons[j] = False, (f"spikes: {n_spikes} isolated samples beyond "
                                             f"{spike_sigmas:g} robust σ")
                 continue
         peak = np.max(np.abs(col))

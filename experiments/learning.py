@@ -127,7 +127,7 @@ def _band_errors(estimator, scenario, recording, train_speed: float) -> list[dic
                                                   fs_hz=recording.fs_hz)
         result = identify(recording, processing, scenario.nominal, scenario.coherence,
                           calibration_speed_mps=train_speed)
-        _, table = track_scores(result.track, scenario, ScoreConfig())
+        _, table, _ = track_scores(result.track, scenario, ScoreConfig())
         for _, row in table.iterrows():
             rows.append({"estimator": kind, "rail": row["rail"], "band": row["band"],
                          "rms_true_m": row["rms_true_m"], "rms_est_m": row["rms_est_m"]})
@@ -161,7 +161,7 @@ def evaluate_command(args) -> None:
     for seed in tqdm(scenario_seeds(args.seed + 1_000_003, args.scenarios), desc="held-out",
                      disable=args.quiet, unit="scenario"):
         scenario = realise(config, seed)
-        recording = measure(scenario.response, Layout(spec.sites), snr_db=scenario.snr_db,
+        recording = measure(scenario.response, Layout(spec.sites), **scenario.noise(),
                             rng=measurement_rng(seed))
         for row in _band_errors(estimator, scenario, recording, train_speed):
             rows.append({"seed": seed, "speed_mps": scenario.speed_mps,

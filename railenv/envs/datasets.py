@@ -59,7 +59,7 @@ def sample(config: ScenarioConfig, sites: tuple, seed: int, n_grid: np.ndarray) 
     scenario = realise(config, seed)
     layout = Layout(tuple(sites), "dataset")
     faults = [f for site in layout.sites for f in scenario.faults.get(site, ())]
-    recording = measure(scenario.response, layout, snr_db=scenario.snr_db, faults=faults,
+    recording = measure(scenario.response, layout, **scenario.noise(), faults=faults,
                         rng=measurement_rng(seed))
     speed = float(np.mean(recording.speed_mps))
     modes = scenario.vehicle.modes().frequencies_hz

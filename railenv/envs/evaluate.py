@@ -48,6 +48,9 @@ class Evaluation:
         Raw modal errors behind the capped score terms (:func:`modal_diagnostics`): mean
         |Δf|/f, |Δζ|/ζ and MAC over the paired target modes, the paired fraction of the
         target modes below 10 Hz, and the number of modes the estimate reports unobserved.
+    profile_tables : dict
+        For a profile estimate: ``"sections"``, ``"alarms"`` and ``"defects"`` DataFrames
+        (:func:`railenv.envs.profile_scores.profile_scores`); empty otherwise.
     """
 
     score: float
@@ -61,6 +64,7 @@ class Evaluation:
     messages: dict = field(default_factory=dict)
     seed: int = -1
     diagnostics: dict = field(default_factory=dict)
+    profile_tables: dict = field(default_factory=dict)
 
 
 def as_layout(layout, vehicle) -> Layout:
@@ -86,7 +90,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
         raise RailenvTypeError(f"processing must be a ProcessingConfig, got {type(processing)}")
     layout = as_layout(layout, scenario.nominal)
     faults = [f for site in layout.sites for f in scenario.faults.get(site, ())]
-    recording = measure(scenario.response, layout, snr_db=scenario.snr_db, faults=faults,
+    recording = measure(scenario.response, layout, **scenario.noise(), faults=faults,
                         rng=measurement_rng(scenario.seed))
     result = identify(recording, processing, scenario.nominal,
                       calibration_speed_mps=float(np.mean(scenario.config.speed_mps)))
@@ -103,7 +107,7 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
                          reference_groups=groups)
     terms = modal_terms(pairing.pairs, pairing.mac, f_ref, z_ref, modal.frequencies_hz,
                         modal.damping_ratios, config)
-    track_terms, track_table = track_scores(result.track, scenario, config)
+    track_terms, track_table, profile_tables = track_scores(result.track, scenario, config)
     catalogue = candidate_sites(scenario.nominal)
     cost = sensor_cost([catalogue[s].cost_class for s in layout.sites], config)
     modal_part = weighted_mean(terms, config.modal_weights)
@@ -115,7 +119,8 @@ def evaluate_on(layout, processing: ProcessingConfig, scenario: Scenario,
                    "score": total}
     return Evaluation(total, score_terms, pairing.pairs, pairing.mac, f_ref, z_ref, track_table,
                       result, dict(result.messages), scenario.seed,
-                      modal_diagnostics(pairing.pairs, pairing.mac, f_ref, z_ref, modal))
+                      modal_diagnostics(pairing.pairs, pairing.mac, f_ref, z_ref, modal),
+                      profile_tables)
 
 
 #: The band of the out-of-class targets' identified fraction [Hz].

@@ -35,6 +35,7 @@ from railenv.sensors import COST_CLASSES, candidate_sites
 from railenv.simulation import Response, required_profile_length_m, simulate
 from railenv.standards.en13848 import band_filter
 from railenv.track import BogsjoCoherence, RationalCoherence, synthesize
+from railenv.track.defects import add_defects, draw_defects
 from railenv.vehicles import VehicleModel, full_car_17dof, half_car_6dof, half_car_10dof, load
 from railenv.vehicles.parameter_groups import (
     PARAMETER_GROUPS,
@@ -77,6 +78,8 @@ ENV_SCENARIO_DEFAULTS = {
     "fault_probabilities": {kind: dict.fromkeys(("axle_box", "bogie", "body"), 0.05)
                             for kind in ("dropout", "spikes")},
 }
+#: Defects keep this far from the profile's ends [m].
+DEFECT_MARGIN_M = 25.0
 #: Size of the per-config cache of realised scenarios (a 17-DOF, 300 s, 200 Hz scenario holds
 #: about 35 MB).
 CACHE_SIZE = 24
@@ -166,6 +169,13 @@ class ScenarioConfig:
     fault_probabilities : dict kind -> dict site class -> probability
         Probability that a site of that cost class has that fault in a scenario; kinds
         :data:`FAULT_KINDS`, classes ``axle_box``, ``bogie``, ``body``.
+    noise_density : float or None
+        Sensor noise density [(m/s²)/√Hz] (a data-sheet figure, the same for every sensor);
+        when given it replaces ``snr_db`` (:func:`railenv.measure`).
+    isolated_defects_per_km : float
+        Isolated defects (:mod:`railenv.track.defects`: cosine dips on both rails, dipped
+        welds on one, 2–15 mm deep, 1–20 m long) added to the random profile, per km, 0–20;
+        their positions and depths are kept in :attr:`Scenario.defects` for scoring only.
     """
 
     vehicle: object = "17dof"
@@ -182,6 +192,8 @@ class ScenarioConfig:
     fs_hz: float = 200.0
     snr_db: object = 20.0
     fault_probabilities: dict = field(default_factory=dict)
+    noise_density: float | None = None
+    isolated_defects_per_km: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "vehicle", resolve_vehicle(self.vehicle))
@@ -220,6 +232,9 @@ class ScenarioConfig:
             for cls, p in per_class.items():
                 check_choice(f"fault_probabilities[{kind!r}] site class", cls, COST_CLASSES)
                 check_in_range(f"fault_probabilities[{kind!r}][{cls!r}]", p, 0.0, 1.0)
+        if self.noise_density is not None:
+            check_in_range("noise_density", self.noise_density, 1e-9, 10.0)
+        check_in_range("isolated_defects_per_km", self.isolated_defects_per_km, 0.0, 20.0)
         object.__setattr__(self, "_cache", OrderedDict())
 
     def __getstate__(self) -> dict:
@@ -289,6 +304,8 @@ class Scenario:
     track_spectrum : TrackSpectrum
     body_offset_m : (float, float)
         The true car body's centre-of-mass offset (Δx, Δy) [m].
+    defects : tuple of railenv.track.defects.IsolatedDefect
+        Isolated defects added to the profile (positions on the profile's x), for scoring.
     coherence : Coherence or None
     snr_db : float
     faults : dict site name -> tuple of fault objects
@@ -315,6 +332,7 @@ class Scenario:
     track_family: str = ""
     track_spectrum: object = None
     body_offset_m: tuple = (0.0, 0.0)
+    defects: tuple = ()
 
     _truth_cache: dict = field(default_factory=dict, repr=False)
 
@@ -343,6 +361,13 @@ class Scenario:
         if self.track_family == track_families.USER_FAMILY:
             return track_families.family_and_class(self.track_spectrum)
         return self.track_family, self.track_class
+
+    def noise(self) -> dict:
+        """The measurement-noise keyword of :func:`railenv.measure` for this scenario:
+        ``{"noise_density": …}`` when the config gives one, else ``{"snr_db": snr_db}``."""
+        if self.config.noise_density is not None:
+            return {"noise_density": float(self.config.noise_density)}
+        return {"snr_db": self.snr_db}
 
     def true_rail(self, rail: str, positions_m: np.ndarray) -> np.ndarray:
         """The true profile of ``rail`` at track positions ``positions_m`` [m] (periodic)."""
@@ -435,6 +460,11 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
     length = required_profile_length_m(vehicle, v_max, duration) + 50.0
     profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence,
                          n_band=PROFILE_N_BAND, rng=rng)
+    defects = ()
+    if config.isolated_defects_per_km > 0:  # drawn last: scenarios without keep their seeds
+        defects = draw_defects(rng, DEFECT_MARGIN_M, length - DEFECT_MARGIN_M,
+                               config.isolated_defects_per_km, two_rails=config.two_rails)
+        profile = add_defects(profile, defects)
     if config.speed_profile == "ramp":
         n = round(duration * fs)
         history = speed * (1 + config.ramp_fraction * np.arange(n) / max(n - 1, 1))
@@ -444,7 +474,8 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         response = simulate(vehicle, profile, speed, duration, fs)
         mean_speed = speed
     scenario = Scenario(config, seed, nominal, vehicle, factors, mean_speed, track_class,
-                        profile, coherence, snr, faults, response, family, spectrum, offset)
+                        profile, coherence, snr, faults, response, family, spectrum, offset,
+                        defects)
     cache[seed] = scenario
     while len(cache) > CACHE_SIZE:
         cache.popitem(last=False)

@@ -20,7 +20,11 @@ any :class:`estimators.track.TrackEstimate` and one rule per term:
 * ``band_rms`` — mean of 1 − min(|RMS_est/RMS_true − 1| / ``band_rms_error_cap``, 1);
 * ``class_correct`` — 1 if the family and class the estimate gives in its best-fitting
   family (``classify(None)``; nothing of the truth reaches it) equal the true ones
-  (:meth:`railenv.envs.Scenario.true_family_class`).
+  (:meth:`railenv.envs.Scenario.true_family_class`);
+* ``section_std``, ``defect_recall``, ``defect_precision`` — for profile estimates, the D1
+  standard deviation per 200 m section and the isolated defects beyond
+  ``defect_alert_limit_m`` (:mod:`railenv.envs.profile_scores`); 0 for spectra. Weight 0 by
+  default, so they are reported without changing the score.
 
 An estimate for :data:`estimators.track.ALL_RAILS` is compared with the mean of the true rails'
 band RMS values.
@@ -37,6 +41,7 @@ import numpy as np
 import pandas as pd
 
 from estimators.track import ALL_RAILS
+from railenv.envs.profile_scores import DEFAULT_ALERT_LIMIT_M, PROFILE_TERMS, profile_scores
 from railenv.errors import (
     RailenvTypeError,
     RailenvValueError,
@@ -48,7 +53,12 @@ from railenv.sensors import COST_CLASSES
 from railenv.standards.en13848 import TOLERANCES, compare
 
 MODAL_TERMS = ("identified_fraction", "mac", "frequency", "damping")
-TRACK_TERMS = ("bands_within_tolerance", "band_rms", "class_correct")
+TRACK_TERMS = ("bands_within_tolerance", "band_rms", "class_correct", "section_std",
+               "defect_recall", "defect_precision")
+#: Track terms that weigh in the score by default (the profile terms of
+#: :mod:`railenv.envs.profile_scores` are reported with weight 0 unless a config sets one).
+DEFAULT_TRACK_WEIGHTS = {"bands_within_tolerance": 1.0, "band_rms": 1.0, "class_correct": 1.0,
+                         "section_std": 0.0, "defect_recall": 0.0, "defect_precision": 0.0}
 
 
 @dataclass(frozen=True)
@@ -62,7 +72,8 @@ class ScoreConfig:
     modal_weights : dict term -> weight
         Over :data:`MODAL_TERMS` (default 1 each).
     track_weights : dict term -> weight
-        Over :data:`TRACK_TERMS` (default 1 each).
+        Over :data:`TRACK_TERMS` (default 1 for the band terms and the class, 0 for the
+        profile terms ``section_std``, ``defect_recall``, ``defect_precision``).
     target_max_hz : float
         Target modes: the true vehicle's modes below this [Hz].
     min_mac, max_pair_df : float
@@ -74,12 +85,15 @@ class ScoreConfig:
     tolerance : {"repeatability", "reproducibility"}
     sensor_cost : dict site class -> cost per sensor
         Subtracted from the score.
+    defect_alert_limit_m : float
+        Alert limit of the isolated-defect terms [m], D1 mean to peak (EN 13848-5 ranges are
+        speed-dependent; default 5 mm).
     """
 
     weight_modal: float = 0.5
     weight_track: float = 0.5
     modal_weights: dict = field(default_factory=lambda: dict.fromkeys(MODAL_TERMS, 1.0))
-    track_weights: dict = field(default_factory=lambda: dict.fromkeys(TRACK_TERMS, 1.0))
+    track_weights: dict = field(default_factory=lambda: dict(DEFAULT_TRACK_WEIGHTS))
     target_max_hz: float = 30.0
     min_mac: float = 0.5
     max_pair_df: float = 0.2
@@ -90,6 +104,7 @@ class ScoreConfig:
     tolerance: str = "repeatability"
     sensor_cost: dict = field(default_factory=lambda: {"axle_box": 0.01, "bogie": 0.005,
                                                        "body": 0.005})
+    defect_alert_limit_m: float = DEFAULT_ALERT_LIMIT_M
 
     def __post_init__(self) -> None:
         for name in ("weight_modal", "weight_track"):
@@ -129,6 +144,10 @@ class ScoreConfig:
             check_choice("ScoreConfig.sensor_cost site class", cls, COST_CLASSES)
             check_in_range(f"ScoreConfig.sensor_cost[{cls!r}]", cost, 0.0, 1e6)
         object.__setattr__(self, "bands", tuple(self.bands))
+        value = check_in_range("ScoreConfig.defect_alert_limit_m", self.defect_alert_limit_m,
+                               0.0, 1.0)
+        if value <= 0:
+            raise RailenvValueError(f"ScoreConfig.defect_alert_limit_m={value!r} must be > 0")
 
     @classmethod
     def from_dict(cls, values: dict) -> ScoreConfig:
@@ -212,13 +231,16 @@ def estimated_family_class(estimate) -> tuple[str, object] | None:
     return found.family, found.track_class
 
 
-def track_scores(estimate, scenario, config: ScoreConfig) -> tuple[dict, pd.DataFrame]:
-    """(track terms, table) of a track estimate on a realised scenario: one table row per
-    (rail, band) with true and estimated band RMS [m] and whether the band is within
-    tolerance (the rules of the module docstring). ``estimate`` None scores 0 everywhere."""
+def track_scores(estimate, scenario, config: ScoreConfig) -> tuple[dict, pd.DataFrame, dict]:
+    """(track terms, table, profile tables) of a track estimate on a realised scenario: one
+    table row per (rail, band) with true and estimated band RMS [m] and whether the band is
+    within tolerance (the rules of the module docstring), and for a profile estimate the
+    section, alarm and defect tables of :func:`railenv.envs.profile_scores.profile_scores`
+    (empty otherwise: a spectrum has no sections or defects, and scores 0 there).
+    ``estimate`` None scores 0 everywhere."""
     if estimate is None:
         terms = dict.fromkeys(TRACK_TERMS, 0.0)
-        return terms, pd.DataFrame(columns=list(TRACK_TABLE_COLUMNS))
+        return terms, pd.DataFrame(columns=list(TRACK_TABLE_COLUMNS)), {}
     signals = estimate.rail_signals()
     rows = _signal_rows(signals, scenario, config) if signals is not None \
         else _band_rms_rows(estimate, scenario, config)
@@ -232,4 +254,11 @@ def track_scores(estimate, scenario, config: ScoreConfig) -> tuple[dict, pd.Data
         "class_correct": float(found is not None and found[0] == truth[0]
                                and str(found[1]) == str(truth[1])),
     }
-    return terms, table
+    profile_tables: dict = {}
+    if signals is not None:
+        profile_terms, profile_tables = profile_scores(
+            signals, scenario, alert_limit_m=config.defect_alert_limit_m)
+        terms.update(profile_terms)
+    else:
+        terms.update(dict.fromkeys(PROFILE_TERMS, 0.0))
+    return terms, table, profile_tables

@@ -1,0 +1,82 @@
+"""Scores of a profile estimate the way a track engineer checks one (EN 13848-5/-6 practice),
+against the true, realised track: the D1 standard deviation per 200 m section, and isolated
+defects beyond an alert limit, located along the track.
+
+Both signals are D1-filtered (:func:`railenv.standards.en13848.band_filter`) on the
+estimate's grid, placed on the track as for the per-band comparison.
+
+* ``section_std`` — share of (rail, section) pairs whose estimated SD is within
+  ``section_tolerance`` (10 %) of the true one (:func:`~railenv.standards.en13848.section_std`);
+* ``defect_recall`` — share of the true alarms (:func:`~railenv.standards.en13848.
+  isolated_defects` of the true D1 signal above ``alert_limit_m``) with an estimated alarm
+  within ``match_m`` (±2 m); 1 when the track has no true alarm;
+* ``defect_precision`` — share of the estimated alarms within ``match_m`` of a true alarm;
+  1 when the estimate raises none.
+
+Besides the terms, the tables: sections (true and estimated SD), alarms (each estimated alarm,
+matched or false), and the injected defects (:attr:`Scenario.defects`) the run covered, each
+with whether an estimated alarm lies within ``match_m`` and the location error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from railenv.standards.en13848 import band_filter, isolated_defects, section_std
+
+PROFILE_TERMS = ("section_std", "defect_recall", "defect_precision")
+#: The alert limit the score uses [m], D1 mean to peak. EN 13848-5 sets speed-dependent
+#: ranges per infrastructure manager; 5 mm makes the ≥ 6 mm defects the detection target.
+DEFAULT_ALERT_LIMIT_M = 0.005
+
+
+def profile_scores(signals, scenario, *, alert_limit_m: float = DEFAULT_ALERT_LIMIT_M,
+                   section_m: float = 200.0, section_tolerance: float = 0.10,
+                   match_m: float = 2.0) -> tuple[dict, dict]:
+    """(terms, tables) of a profile estimate (:class:`estimators.track.RailSignals`) on a
+    realised scenario; tables ``"sections"``, ``"alarms"`` and ``"defects"`` (DataFrames)."""
+    contacts = scenario.nominal.contacts
+    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in contacts]))
+    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    dx = signals.dx_m
+    sections, alarms, defects = [], [], []
+    true_alarms_total = matched_true = 0
+    for rail, values in signals.rails.items():
+        estimate = band_filter(values, dx, "D1")
+        truth = band_filter(scenario.true_rail(rail, positions), dx, "D1")
+        est_sd, true_sd = section_std(estimate, dx, section_m), section_std(truth, dx, section_m)
+        for (_, e), (_, t) in zip(est_sd.iterrows(), true_sd.iterrows(), strict=True):
+            ratio = e["std_m"] / t["std_m"]
+            sections.append({"rail": rail, "start_m": positions[0] + t["start_m"],
+                             "std_true_m": t["std_m"], "std_est_m": e["std_m"],
+                             "within": bool(abs(ratio - 1) <= section_tolerance)})
+        found = positions[0] + isolated_defects(estimate, dx, alert_limit_m)["position_m"]
+        true = positions[0] + isolated_defects(truth, dx, alert_limit_m)["position_m"]
+        true_alarms_total += true.size
+        matched_true += int(sum(np.any(np.abs(found - x) <= match_m) for x in true))
+        for x in found:
+            alarms.append({"rail": rail, "position_m": float(x),
+                           "matched": bool(np.any(np.abs(true - x) <= match_m))})
+        covered = (positions[0] + section_m / 4, positions[-1] - section_m / 4)
+        for d in scenario.defects:
+            if rail not in d.rails or not covered[0] <= d.position_m <= covered[1]:
+                continue
+            error = float(np.min(np.abs(found - d.position_m))) if found.size else np.inf
+            defects.append({"rail": rail, "position_m": d.position_m, "depth_m": d.depth_m,
+                            "length_m": d.length_m, "shape": d.shape,
+                            "detected": error <= match_m,
+                            "location_error_m": error if error <= match_m else np.nan})
+    sections_df = pd.DataFrame(sections, columns=["rail", "start_m", "std_true_m", "std_est_m",
+                                                  "within"])
+    alarms_df = pd.DataFrame(alarms, columns=["rail", "position_m", "matched"])
+    terms = {
+        "section_std": float(sections_df["within"].mean()) if len(sections_df) else 0.0,
+        "defect_recall": matched_true / true_alarms_total if true_alarms_total else 1.0,
+        "defect_precision": float(alarms_df["matched"].mean()) if len(alarms_df) else 1.0,
+    }
+    tables = {"sections": sections_df, "alarms": alarms_df,
+              "defects": pd.DataFrame(defects, columns=["rail", "position_m", "depth_m",
+                                                        "length_m", "shape", "detected",
+                                                        "location_error_m"])}
+    return terms, tables
