@@ -6,8 +6,9 @@ total variance, and a data-sheet density of 1e-3 (m/s²)/√Hz. Layouts ``augmen
 ``poor``. Estimators: axle-box integration, the model-based smoother (``kalman``) and FRF
 inversion (a PSD: RMS ratio only). Per (estimator, layout, noise, band): the share of (rail,
 scenario) pairs passing EN 13848 (|H| and γ²), mean |H| deviation and γ²; per estimator the
-200 m section SD within 10 %, and the recall of defects ≥ 6 mm, false alarms per km and
-location error. ``--seeds`` (default 20), ``--families``, ``--noise snr|density|both``,
+200 m section SD within 10 %, and the recall of defects ≥ 6 mm that the true D1 signal
+flags (a long shallow dip may not pass D1's 25 m limit), false alarms per km and location
+error. ``--seeds`` (default 20), ``--families``, ``--noise snr|density|both``,
 ``--out`` CSV of every row.
 
 ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_track_estimators.py --seeds 20``
@@ -63,9 +64,10 @@ def rows_of(evaluation, scenario, meta: dict) -> tuple[list, list]:
     defects = tables["defects"]
     alarms = tables["alarms"]
     km = (positions[-1] - positions[0]) / 1000.0 * len(signals.rails)
-    large = defects[defects["depth_m"] >= 0.006]
+    large = defects[(defects["depth_m"] >= 0.006) & defects["true_alarm"]]
     profile_rows.append({**meta, "sections": len(tables["sections"]),
                          "sections_within": int(tables["sections"]["within"].sum()),
+                         "defects_6mm_all": int((defects["depth_m"] >= 0.006).sum()),
                          "defects_6mm": len(large), "detected_6mm": int(large["detected"].sum()),
                          "location_error_m": float(large["location_error_m"].abs().mean())
                          if large["detected"].any() else np.nan,

@@ -42,6 +42,10 @@ _RAIL_WEIGHTS = {"left": (1.0, 0.0), "right": (0.0, 1.0), "centre": (0.5, 0.5)}
 CONSTANT_SPEED_TOLERANCE = 0.02
 #: Block length [s] of a varying-speed record (Hann, 50 % overlap).
 BLOCK_S = 20.0
+#: Lowest noise floor the smoother assumes, as a fraction of a channel's mean power density.
+MIN_NOISE_FRACTION = 1e-6
+#: Relative frequency step of the FRF grid the smoother interpolates from.
+FRF_STEP = 0.005
 #: Coherence cap: Γ = 1 would make the two-rail prior singular.
 MAX_COHERENCE = 0.999
 
@@ -127,12 +131,20 @@ def model_profile(recording, vehicle, observation: np.ndarray, *,
 def updated_model_profile(recording, vehicle, update, observation, rail_observation=None,
                           coherence=None, *, dx_m: float = 0.25) -> RailProfileEstimate:
     """:func:`model_profile` with what a :class:`~estimators.oma.ModelUpdate` of ``vehicle``
-    on this recording fitted: the updated dynamics, the input spectrum and the noise floors."""
+    on this recording fitted: the updated dynamics, the input spectrum and the noise floors.
+
+    A fitted floor at its bound 0 (a quiet sensor: the fit cannot tell its noise from 0) is
+    raised to :data:`MIN_NOISE_FRACTION` of the channel's mean power density, var/(f_s/2):
+    at a data-sheet density of 1e-3 (m/s²)/√Hz four of twenty floors came out 0, which
+    would make the smoother trust those channels without limit.
+    """
     split = group_matrices(vehicle, update.info["parameterisation"])
     scales = np.array([update.scales[g] for g in split.groups])
+    density = np.var(np.asarray(recording.data, float), axis=0) / (recording.fs_hz / 2)
+    noise = np.maximum(np.asarray(update.noise_floor, float), MIN_NOISE_FRACTION * density)
     return model_profile(recording, vehicle, observation, rail_observation=rail_observation,
                          input_f_hz=update.input_f_hz, input_psd=update.input_psd,
-                         noise_psd=update.noise_floor, coherence=coherence,
+                         noise_psd=noise, coherence=coherence,
                          matrices=split.assemble(scales), dx_m=dx_m)
 
 
@@ -149,13 +161,12 @@ class _Model:
         self.c, self.e, self.mats, self.lags_m = c, e, mats, np.asarray(lags_m, float)
         self.weights, self.noise, self.coherence, self.lp = weights, noise, coherence, lp
         self.log_f, self.log_s = np.log(f_in), np.log(s_in)
+        self._frf_cache: dict = {}
 
     def gain(self, f: np.ndarray, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Smoother gain G(f) (n_f, n_rails, n_ch) and posterior covariance diagonal
         (n_f, n_rails)."""
-        acc = rail_frf(*self.mats, f, "acceleration")  # (n_f, n_dof, n_c)
-        h = np.einsum("od,fdc->foc", self.c, acc) + \
-            self.e[None] * (-(2 * np.pi * f) ** 2)[:, None, None]
+        h = self._channel_frf(f)  # (n_f, n_ch, n_c)
         delay = np.exp(-2j * np.pi * f[:, None] * (self.lags_m / speed)[None, :])
         t = np.einsum("foc,fc,cr->for", h, delay, self.weights)  # (n_f, n_ch, n_r)
         s_d = np.exp(np.interp(np.log(f), self.log_f, self.log_s))
@@ -173,6 +184,32 @@ class _Model:
         g = np.conj(g)  # (S_R Tᴴ) total⁻¹ with total Hermitian
         posterior = prior - g @ t @ prior
         return g, np.real(np.diagonal(posterior, axis1=1, axis2=2))
+
+    def _channel_frf(self, f: np.ndarray) -> np.ndarray:
+        """C F(f) + E (j2πf)², the channels' acceleration per contact displacement.
+
+        On fine grids it is solved on :data:`FRF_STEP`-spaced log frequencies and linearly
+        interpolated: the FRF is smooth on that scale (its narrowest resonance, ζ ≈ 0.05,
+        is 0.1 f wide, 20 steps), while the delays' fast phase is applied exactly afterwards.
+        """
+        key = (f.size, float(f[0]), float(f[-1]))
+        if key not in self._frf_cache:  # equal blocks share a grid: the FRF is speed-free
+            self._frf_cache[key] = self._solve_channel_frf(f)
+        return self._frf_cache[key]
+
+    def _solve_channel_frf(self, f: np.ndarray) -> np.ndarray:
+        lo, hi = float(f.min()), float(f.max())
+        n_coarse = int(np.ceil(np.log(hi / lo) / FRF_STEP)) + 2
+        grid = f if n_coarse >= f.size else np.geomspace(lo, hi, n_coarse)
+        acc = rail_frf(*self.mats, grid, "acceleration")  # (n_g, n_dof, n_c)
+        h = np.einsum("od,fdc->foc", self.c, acc) + \
+            self.e[None] * (-(2 * np.pi * grid) ** 2)[:, None, None]
+        if grid is f:
+            return h
+        position = np.interp(np.log(f), np.log(grid), np.arange(grid.size))
+        left = np.minimum(position.astype(int), grid.size - 2)
+        weight = (position - left)[:, None, None]
+        return h[left] * (1 - weight) + h[left + 1] * weight
 
     def smooth(self, y: np.ndarray, fs: float, speed: float):
         n = y.shape[0]

@@ -15,7 +15,9 @@ estimate's grid, placed on the track as for the per-band comparison.
 
 Besides the terms, the tables: sections (true and estimated SD), alarms (each estimated alarm,
 matched or false), and the injected defects (:attr:`Scenario.defects`) the run covered, each
-with whether an estimated alarm lies within ``match_m`` and the location error.
+with its true D1 peak, whether the true D1 signal raises an alarm within ``match_m`` of it
+(a long, shallow dip may not: D1 stops at 25 m, so a 16 m, 8 mm cosine dip peaks near 4 mm),
+whether an estimated alarm does, and the location error.
 """
 
 from __future__ import annotations
@@ -63,8 +65,11 @@ def profile_scores(signals, scenario, *, alert_limit_m: float = DEFAULT_ALERT_LI
             if rail not in d.rails or not covered[0] <= d.position_m <= covered[1]:
                 continue
             error = float(np.min(np.abs(found - d.position_m))) if found.size else np.inf
+            near = np.abs(positions - d.position_m) <= d.length_m / 2 + match_m
             defects.append({"rail": rail, "position_m": d.position_m, "depth_m": d.depth_m,
                             "length_m": d.length_m, "shape": d.shape,
+                            "true_d1_peak_m": float(np.max(np.abs(truth[near]))),
+                            "true_alarm": bool(np.any(np.abs(true - d.position_m) <= match_m)),
                             "detected": error <= match_m,
                             "location_error_m": error if error <= match_m else np.nan})
     sections_df = pd.DataFrame(sections, columns=["rail", "start_m", "std_true_m", "std_est_m",
@@ -76,7 +81,7 @@ def profile_scores(signals, scenario, *, alert_limit_m: float = DEFAULT_ALERT_LI
         "defect_precision": float(alarms_df["matched"].mean()) if len(alarms_df) else 1.0,
     }
     tables = {"sections": sections_df, "alarms": alarms_df,
-              "defects": pd.DataFrame(defects, columns=["rail", "position_m", "depth_m",
-                                                        "length_m", "shape", "detected",
-                                                        "location_error_m"])}
+              "defects": pd.DataFrame(defects, columns=[
+                  "rail", "position_m", "depth_m", "length_m", "shape", "true_d1_peak_m",
+                  "true_alarm", "detected", "location_error_m"])}
     return terms, tables

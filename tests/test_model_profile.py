@@ -1,0 +1,156 @@
+"""Issue 20: the model-based profile smoother, isolated defects, and the profile scores."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import railenv
+from estimators.screening import screen_channels
+from estimators.track import RailSignals, model_profile
+from estimators.track import model_based as mb
+from railenv.envs import ProcessingConfig, ScenarioConfig
+from railenv.envs.evaluate import evaluate_on
+from railenv.envs.profile_scores import profile_scores
+from railenv.envs.scenario import realise
+from railenv.sensors import Layout
+from railenv.standards.en13848 import compare
+from railenv.track import Sussman, synthesize
+from railenv.track.defects import IsolatedDefect, add_defects, draw_defects
+from railenv.vehicles import half_car_6dof
+
+
+def _half_car_run(seed=0, speed=25.0, snr=30.0, defects=()):
+    car = half_car_6dof()
+    # the envs' wavenumber band: content down to 200 m, so D3 (70-150 m) is populated
+    profile = add_defects(synthesize(Sussman("B"), 8000.0, 0.05, n_band=(1 / 200, 2.83),
+                                     rng=np.random.default_rng(seed)), defects)
+    response = railenv.simulate(car, profile, speed, 300.0, 200.0)
+    layout = railenv.Layout([s.name for s in railenv.candidate_sites(car)])
+    recording = railenv.measure(response, layout, snr_db=snr, rng=np.random.default_rng(seed))
+    return car, profile, response, recording
+
+
+def _smooth(car, recording, speed, snr):
+    c, e = railenv.candidate_sites(car).observation_matrices(recording.channel_names)
+    f = np.geomspace(0.02, 100.0, 300)
+    noise = recording.data.var(axis=0) * 10 ** (-snr / 10) / (recording.fs_hz / 2)
+    return model_profile(recording, car, c, rail_observation=e, input_f_hz=f,
+                         input_psd=Sussman("B").psd_temporal(f, speed), noise_psd=noise)
+
+
+def _truth_on(estimate, response, profile, car):
+    lead = int(np.argmin(car.contact_lags_m))
+    positions = estimate.x_m + response.track_position_m[0, lead]
+    return np.interp(positions, profile.x_m, profile.rail("centre"), period=profile.length_m)
+
+
+def test_smoother_recovers_the_profile_with_the_exact_model():
+    """In-class check of the algebra (delays, weights, gains): the exact vehicle, input
+    spectrum and noise level; every EN 13848 band must pass at SNR 30 dB on a half car with
+    every candidate site (measured: |H| within 0.1 %, 0.5 %, 0.6 %; γ² ≥ 0.997)."""
+    car, profile, response, recording = _half_car_run()
+    estimate = _smooth(car, recording, 25.0, 30.0)
+    assert tuple(estimate.rails) == ("centre",)
+    truth = _truth_on(estimate, response, profile, car)
+    table = compare(truth, estimate.rails["centre"], estimate.dx_m)
+    assert table["pass"].all(), table[["band", "H_mean_dev_pct", "coherence_mean"]]
+    std = estimate.info["band_error_std_m"]
+    assert all(np.isfinite(std[("centre", b)]) and std[("centre", b)] > 0 for b in ("D1", "D2"))
+
+
+def test_interpolated_frf_matches_the_exact_one():
+    car, _, _, recording = _half_car_run(seed=1)
+    default = _smooth(car, recording, 25.0, 30.0).rails["centre"]
+    fine = mb.FRF_STEP
+    try:
+        mb.FRF_STEP = 1e-9  # every line solved exactly
+        exact = _smooth(car, recording, 25.0, 30.0).rails["centre"]
+    finally:
+        mb.FRF_STEP = fine
+    assert np.max(np.abs(default - exact)) < 2e-3 * exact.std()
+
+
+def test_defect_shapes_and_draws():
+    dip = IsolatedDefect(100.0, 0.008, 4.0, "cosine_dip", ("left", "right"))
+    weld = IsolatedDefect(100.0, 0.008, 4.0, "dipped_weld", ("left",))
+    x = np.array([97.9, 98.0, 100.0, 102.0, 102.1])
+    assert np.allclose(dip.values(x), [0, 0, -0.008, 0, 0], atol=1e-12)
+    assert np.allclose(weld.values(x), [0, 0, -0.008, 0, 0], atol=1e-12)
+    drawn = draw_defects(np.random.default_rng(0), 0.0, 5000.0, 2.0, two_rails=True)
+    assert len(drawn) == 10
+    assert all(0.002 <= d.depth_m <= 0.015 and 1.0 <= d.length_m <= 20.0 for d in drawn)
+    assert min(np.diff([d.position_m for d in drawn])) > 250.0  # isolated: ±25 % of 500 m
+    with pytest.raises(ValueError, match="shape"):
+        IsolatedDefect(1.0, 0.01, 2.0, "pothole", ("left",))
+
+
+def test_defect_response_is_not_a_sensor_spike():
+    defect = IsolatedDefect(3000.0, 0.01, 1.5, "cosine_dip", ("left", "right"))
+    _, _, _, recording = _half_car_run(seed=2, defects=(defect,))
+    assert screen_channels(recording.data, recording.fs_hz).ok.all()
+    spiked = recording.data.copy()
+    spiked[5000, 1] += 40 * spiked[:, 1].std()
+    screen = screen_channels(spiked, recording.fs_hz)
+    assert not screen.ok[1] and "isolated" in screen.reasons[1]
+
+
+@pytest.fixture(scope="module")
+def defect_scenario():
+    config = ScenarioConfig(vehicle="17dof", parameter_scatter=0.10, scatter_kind="element",
+                            body_com_offset_m=0.05, profile_family="fra", snr_db=20.0,
+                            isolated_defects_per_km=2.0)
+    return realise(config, 0)
+
+
+def test_profile_scores_of_the_truth_and_of_a_shifted_truth(defect_scenario):
+    scenario = defect_scenario
+    x = np.arange(0.0, 6000.0, 0.25)
+    origin = scenario.nominal.contacts[0]
+    start = scenario.response.track_position_m[0, 0]
+    truth = {r: scenario.true_rail(r, x + start) for r in ("left", "right")}
+    terms, tables = profile_scores(RailSignals(x, truth, 0.25, origin.x_m), scenario)
+    assert terms == {"section_std": 1.0, "defect_recall": 1.0, "defect_precision": 1.0}
+    defects = tables["defects"]
+    large = defects[(defects["depth_m"] >= 0.006) & defects["true_alarm"]]
+    assert len(large) >= 5 and large["detected"].all()
+    assert np.nanmax(large["location_error_m"]) <= 2.0
+    # the D1 filter, not the estimate, hides the long shallow dips: no true alarm, no detection
+    quiet = defects[~defects["true_alarm"]]
+    assert (quiet["true_d1_peak_m"] < 0.0055).all() and not quiet["detected"].any()
+    shifted = {r: scenario.true_rail(r, x + start + 3.0) for r in ("left", "right")}
+    terms, _ = profile_scores(RailSignals(x, shifted, 0.25, origin.x_m), scenario)
+    assert terms["defect_recall"] < 0.5 and terms["defect_precision"] < 0.5
+
+
+@pytest.mark.slow
+def test_kalman_beats_axle_box_on_an_out_of_class_truth(defect_scenario):
+    """Per-element scatter 10 %, a 5 cm centre-of-mass offset, an FRA track with defects, SNR
+    20 dB: the estimator sees the nominal vehicle only (updated from the data). Measured:
+    augmented every band passes (|H| within 1 %, γ² ≥ 0.99); axle-box integration fails D2
+    and D3 on both layouts."""
+    scenario = defect_scenario
+    for layout_name in ("augmented", "poor"):
+        layout = Layout.preset(layout_name, scenario.nominal)
+        results = {}
+        for estimator in ("kalman", "axle_box"):
+            processing = ProcessingConfig.default_for(scenario.nominal,
+                                                      track_estimator=estimator)
+            results[estimator] = evaluate_on(layout, processing, scenario)
+        kalman, axle = (results[k].track_table for k in ("kalman", "axle_box"))
+        assert kalman["pass"].sum() >= axle["pass"].sum()
+        assert kalman["pass"].all(), (layout_name, kalman)
+        ratio_k = np.abs(kalman["rms_est_m"] / kalman["rms_true_m"] - 1)
+        ratio_a = np.abs(axle["rms_est_m"] / axle["rms_true_m"] - 1)
+        worse = kalman["band"].isin(["D2", "D3"]).to_numpy()
+        assert np.all(ratio_k[worse] < ratio_a[worse])
+        terms = results["kalman"].score_terms
+        assert terms["track_defect_recall"] >= 0.9 and terms["track_section_std"] >= 0.9
+
+
+def test_scenario_noise_models(defect_scenario):
+    density = ScenarioConfig(vehicle="6dof", noise_density=1e-3, duration_s=30.0)
+    assert realise(density, 0).noise() == {"noise_density": 1e-3}
+    assert defect_scenario.noise() == {"snr_db": 20.0}
+    with pytest.raises(ValueError, match="isolated_defects_per_km"):
+        ScenarioConfig(isolated_defects_per_km=50.0)
