@@ -25,11 +25,13 @@ import pandas as pd
 
 from railenv.envs import ProcessingConfig, ScenarioConfig
 from railenv.envs.evaluate import evaluate_on
+from railenv.envs.profile_scores import DEFAULT_ALERT_LIMIT_M
 from railenv.envs.scenario import realise
 from railenv.sensors import Layout
 from railenv.standards.en13848 import compare
 
 ESTIMATORS = ("axle_box", "kalman", "frf_inversion")
+DEFECT_LIMIT_M = DEFAULT_ALERT_LIMIT_M
 NOISE = {"snr": {"snr_db": 20.0}, "density": {"noise_density": 1e-3}}
 
 
@@ -71,7 +73,12 @@ def rows_of(evaluation, scenario, meta: dict) -> tuple[list, list]:
                          "defects_6mm": len(large), "detected_6mm": int(large["detected"].sum()),
                          "location_error_m": float(large["location_error_m"].abs().mean())
                          if large["detected"].any() else np.nan,
-                         "false_alarms": int((~alarms["matched"]).sum()), "rail_km": km,
+                         "false_alarms": int((~alarms["matched"]).sum()),
+                         "false_alarms_below_80pct": int(
+                             ((~alarms["matched"]) & (alarms["true_d1_peak_m"]
+                                                      < 0.8 * DEFECT_LIMIT_M)).sum()),
+                         "true_alarms": int(tables["alarms"]["matched"].sum()),
+                         "rail_km": km,
                          "time_s": meta.pop("time_s", np.nan)})
     return band_rows, profile_rows
 
@@ -133,6 +140,10 @@ def main() -> None:
             "sections within 10 %": grouped["sections_within"] / grouped["sections"],
             "recall ≥ 6 mm": grouped["detected_6mm"] / grouped["defects_6mm"],
             "false alarms / km": grouped["false_alarms"] / grouped["rail_km"],
+            "false alarms / km, truth < 80 % AL": grouped["false_alarms_below_80pct"]
+            / grouped["rail_km"],
+            "location error [m]": profiles.groupby(["noise", "layout", "estimator"])[
+                "location_error_m"].mean(),
         })
         print(markdown(out.reset_index()))
 

@@ -14,7 +14,8 @@ logger = logging.getLogger(__name__)
 #: Columns of the printed summary (score components, as mean ± half-width of the 95 % CI).
 SUMMARY_TERMS = ("score", "modal", "track", "modal_identified_fraction", "modal_mac",
                  "modal_frequency", "modal_damping", "track_bands_within_tolerance",
-                 "track_band_rms", "track_class_correct", "sensor_cost")
+                 "track_band_rms", "track_class_correct", "track_section_std",
+                 "track_defect_recall", "track_defect_precision", "sensor_cost")
 
 
 def _evaluate_seed(task) -> list[dict]:

@@ -14,7 +14,9 @@ estimate's grid, placed on the track as for the per-band comparison.
   1 when the estimate raises none.
 
 Besides the terms, the tables: sections (true and estimated SD), alarms (each estimated alarm,
-matched or false), and the injected defects (:attr:`Scenario.defects`) the run covered, each
+matched or false, with the true D1 peak within ``match_m``: a false alarm where the truth
+is just under the limit is the tolerance of the comparison, one where it is far under is a
+detection error), and the injected defects (:attr:`Scenario.defects`) the run covered, each
 with its true D1 peak, whether the true D1 signal raises an alarm within ``match_m`` of it
 (a long, shallow dip may not: D1 stops at 25 m, so a 16 m, 8 mm cosine dip peaks near 4 mm),
 whether an estimated alarm does, and the location error.
@@ -58,7 +60,9 @@ def profile_scores(signals, scenario, *, alert_limit_m: float = DEFAULT_ALERT_LI
         true_alarms_total += true.size
         matched_true += int(sum(np.any(np.abs(found - x) <= match_m) for x in true))
         for x in found:
+            near = np.abs(positions - x) <= match_m
             alarms.append({"rail": rail, "position_m": float(x),
+                           "true_d1_peak_m": float(np.max(np.abs(truth[near]))),
                            "matched": bool(np.any(np.abs(true - x) <= match_m))})
         covered = (positions[0] + section_m / 4, positions[-1] - section_m / 4)
         for d in scenario.defects:
@@ -74,7 +78,8 @@ def profile_scores(signals, scenario, *, alert_limit_m: float = DEFAULT_ALERT_LI
                             "location_error_m": error if error <= match_m else np.nan})
     sections_df = pd.DataFrame(sections, columns=["rail", "start_m", "std_true_m", "std_est_m",
                                                   "within"])
-    alarms_df = pd.DataFrame(alarms, columns=["rail", "position_m", "matched"])
+    alarms_df = pd.DataFrame(alarms, columns=["rail", "position_m", "true_d1_peak_m",
+                                              "matched"])
     terms = {
         "section_std": float(sections_df["within"].mean()) if len(sections_df) else 0.0,
         "defect_recall": matched_true / true_alarms_total if true_alarms_total else 1.0,
