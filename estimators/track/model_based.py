@@ -42,6 +42,8 @@ _RAIL_WEIGHTS = {"left": (1.0, 0.0), "right": (0.0, 1.0), "centre": (0.5, 0.5)}
 CONSTANT_SPEED_TOLERANCE = 0.02
 #: Block length [s] of a varying-speed record (Hann, 50 % overlap).
 BLOCK_S = 20.0
+#: Relative error of the model's predicted channel amplitudes, added to the noise (S_N).
+MODEL_ERROR = 0.1
 #: Lowest noise floor the smoother assumes, as a fraction of a channel's mean power density.
 MIN_NOISE_FRACTION = 1e-6
 #: Relative frequency step of the FRF grid the smoother interpolates from.
@@ -179,7 +181,12 @@ class _Model:
             prior[:, 0, 1] = prior[:, 1, 0] = gamma
         prior *= s_d[:, None, None]
         cross = prior @ np.conj(np.swapaxes(t, 1, 2))  # S_R Tᴴ (n_f, n_r, n_ch)
-        total = t @ cross + np.diag(self.noise)[None]  # T S_R Tᴴ + S_N
+        signal = t @ cross  # T S_R Tᴴ, the model's output spectral matrix
+        # S_N: the white floor plus the model's own error, a fraction MODEL_ERROR of each
+        # channel's predicted amplitude (an updated model is not the vehicle)
+        noise = self.noise[None, :] + MODEL_ERROR ** 2 * np.real(
+            np.diagonal(signal, axis1=1, axis2=2))
+        total = signal + noise[:, :, None] * np.eye(noise.shape[1])[None]
         g = np.swapaxes(np.linalg.solve(total, np.swapaxes(np.conj(cross), 1, 2)), 1, 2)
         g = np.conj(g)  # (S_R Tᴴ) total⁻¹ with total Hermitian
         posterior = prior - g @ t @ prior
