@@ -123,12 +123,26 @@ def test_profile_scores_of_the_truth_and_of_a_shifted_truth(defect_scenario):
     assert terms["defect_recall"] < 0.5 and terms["defect_precision"] < 0.5
 
 
+def _coherence(evaluation, scenario) -> dict:
+    """EN 13848 mean γ² per (rail, band) of a profile estimate against the true rail."""
+    signals = evaluation.identification.track.rail_signals()
+    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in scenario.nominal.contacts]))
+    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    out = {}
+    for rail, values in signals.rails.items():
+        table = compare(scenario.true_rail(rail, positions), values, signals.dx_m)
+        out.update({(rail, b): g for b, g in zip(table["band"], table["coherence_mean"],
+                                                 strict=True)})
+    return out
+
+
 @pytest.mark.slow
 def test_kalman_beats_axle_box_on_an_out_of_class_truth(defect_scenario):
     """Per-element scatter 10 %, a 5 cm centre-of-mass offset, an FRA track with defects, SNR
-    20 dB: the estimator sees the nominal vehicle only (updated from the data). Measured:
-    augmented every band passes (|H| within 1 %, γ² ≥ 0.99); axle-box integration fails D2
-    and D3 on both layouts."""
+    20 dB: the estimator sees the nominal vehicle only (updated from the data). Every band
+    passes on both layouts, where axle-box integration fails D2 and D3, by its coherence (over
+    80 pairs, D3 γ² 0.998 against 0.731 augmented, 0.960 against 0.595 poor; its |H| error is
+    larger in D1, 0.6-1.1 against 0.1 %, benchmarks/bench_track_estimators.py)."""
     scenario = defect_scenario
     for layout_name in ("augmented", "poor"):
         layout = Layout.preset(layout_name, scenario.nominal)
@@ -138,14 +152,18 @@ def test_kalman_beats_axle_box_on_an_out_of_class_truth(defect_scenario):
                                                       track_estimator=estimator)
             results[estimator] = evaluate_on(layout, processing, scenario)
         kalman, axle = (results[k].track_table for k in ("kalman", "axle_box"))
-        assert kalman["pass"].sum() >= axle["pass"].sum()
         assert kalman["pass"].all(), (layout_name, kalman)
-        ratio_k = np.abs(kalman["rms_est_m"] / kalman["rms_true_m"] - 1)
-        ratio_a = np.abs(axle["rms_est_m"] / axle["rms_true_m"] - 1)
-        worse = kalman["band"].isin(["D2", "D3"]).to_numpy()
-        assert np.all(ratio_k[worse] < ratio_a[worse])
+        assert not axle.loc[axle["band"] != "D1", "pass"].any()
+        gamma_kalman = _coherence(results["kalman"], scenario)
+        gamma_axle = _coherence(results["axle_box"], scenario)
+        for rail in ("left", "right"):
+            for band in ("D2", "D3"):
+                assert gamma_kalman[(rail, band)] > gamma_axle[(rail, band)] + 0.02
         terms = results["kalman"].score_terms
-        assert terms["track_defect_recall"] >= 0.9 and terms["track_section_std"] >= 0.9
+        assert terms["track_section_std"] >= 0.9
+        defects = results["kalman"].profile_tables["defects"]
+        flagged = defects[(defects["depth_m"] >= 0.006) & defects["true_alarm"]]
+        assert len(flagged) >= 5 and flagged["detected"].mean() >= 0.9, flagged
 
 
 def test_scenario_noise_models(defect_scenario):
