@@ -19,6 +19,7 @@ from bench_track_estimators import markdown, scenario_config
 
 from railenv.envs import ProcessingConfig
 from railenv.envs.evaluate import evaluate_on
+from railenv.envs.profile_scores import track_positions
 from railenv.envs.scenario import realise
 from railenv.sensors import Layout, candidate_sites
 from railenv.standards.en13848 import compare
@@ -32,8 +33,7 @@ def band_quality(evaluation, scenario) -> dict:
     if track is None:
         return {f"{q}_{b}": np.nan for q in ("incoherence", "std") for b in BANDS}
     signals = track.rail_signals()
-    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in scenario.nominal.contacts]))
-    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    positions = track_positions(signals, scenario)
     out = {}
     tables = [compare(scenario.true_rail(r, positions), v, signals.dx_m)
               for r, v in signals.rails.items()]

@@ -25,7 +25,7 @@ import pandas as pd
 
 from railenv.envs import ProcessingConfig, ScenarioConfig
 from railenv.envs.evaluate import evaluate_on
-from railenv.envs.profile_scores import DEFAULT_ALERT_LIMIT_M
+from railenv.envs.profile_scores import DEFAULT_ALERT_LIMIT_M, track_positions
 from railenv.envs.scenario import realise
 from railenv.sensors import Layout
 from railenv.standards.en13848 import compare
@@ -53,9 +53,7 @@ def rows_of(evaluation, scenario, meta: dict) -> tuple[list, list]:
                                   row["rms_est_m"] / row["rms_true_m"] - 1),
                               "coherence": np.nan})
         return band_rows, profile_rows
-    contacts = scenario.nominal.contacts
-    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in contacts]))
-    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    positions = track_positions(signals, scenario)
     for rail, values in signals.rails.items():
         table = compare(scenario.true_rail(rail, positions), values, signals.dx_m)
         for _, row in table.iterrows():

@@ -11,7 +11,7 @@ from estimators.track import RailSignals, model_profile
 from estimators.track import model_based as mb
 from railenv.envs import ProcessingConfig, ScenarioConfig
 from railenv.envs.evaluate import evaluate_on
-from railenv.envs.profile_scores import profile_scores
+from railenv.envs.profile_scores import profile_scores, track_positions
 from railenv.envs.scenario import realise
 from railenv.sensors import Layout
 from railenv.standards.en13848 import compare
@@ -126,8 +126,7 @@ def test_profile_scores_of_the_truth_and_of_a_shifted_truth(defect_scenario):
 def _coherence(evaluation, scenario) -> dict:
     """EN 13848 mean γ² per (rail, band) of a profile estimate against the true rail."""
     signals = evaluation.identification.track.rail_signals()
-    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in scenario.nominal.contacts]))
-    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    positions = track_positions(signals, scenario)
     out = {}
     for rail, values in signals.rails.items():
         table = compare(scenario.true_rail(rail, positions), values, signals.dx_m)

@@ -35,14 +35,20 @@ PROFILE_TERMS = ("section_std", "defect_recall", "defect_precision")
 DEFAULT_ALERT_LIMIT_M = 0.005
 
 
+def track_positions(signals, scenario) -> np.ndarray:
+    """Track positions [m] of a profile estimate's samples: its x_m counted from the start of
+    the contact nearest ``signals.origin_x_m`` (the convention of every profile estimator)."""
+    contacts = scenario.nominal.contacts
+    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in contacts]))
+    return signals.x_m + scenario.response.track_position_m[0, j]
+
+
 def profile_scores(signals, scenario, *, alert_limit_m: float = DEFAULT_ALERT_LIMIT_M,
                    section_m: float = 200.0, section_tolerance: float = 0.10,
                    match_m: float = 2.0) -> tuple[dict, dict]:
     """(terms, tables) of a profile estimate (:class:`estimators.track.RailSignals`) on a
     realised scenario; tables ``"sections"``, ``"alarms"`` and ``"defects"`` (DataFrames)."""
-    contacts = scenario.nominal.contacts
-    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in contacts]))
-    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    positions = track_positions(signals, scenario)
     dx = signals.dx_m
     sections, alarms, defects = [], [], []
     true_alarms_total = matched_true = 0

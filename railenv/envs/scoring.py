@@ -41,7 +41,12 @@ import numpy as np
 import pandas as pd
 
 from estimators.track import ALL_RAILS
-from railenv.envs.profile_scores import DEFAULT_ALERT_LIMIT_M, PROFILE_TERMS, profile_scores
+from railenv.envs.profile_scores import (
+    DEFAULT_ALERT_LIMIT_M,
+    PROFILE_TERMS,
+    profile_scores,
+    track_positions,
+)
 from railenv.errors import (
     RailenvTypeError,
     RailenvValueError,
@@ -190,9 +195,7 @@ TRACK_TABLE_COLUMNS = ("rail", "band", "rms_true_m", "rms_est_m", "pass", "note"
 
 def _signal_rows(signals, scenario, config: ScoreConfig) -> list[dict]:
     """|H| and γ² of each estimated rail against the true one (EN 13848-2 comparison)."""
-    contacts = scenario.nominal.contacts
-    j = int(np.argmin([abs(c.x_m - signals.origin_x_m) for c in contacts]))
-    positions = signals.x_m + scenario.response.track_position_m[0, j]
+    positions = track_positions(signals, scenario)
     rows = []
     for rail, values in signals.rails.items():
         table = compare(scenario.true_rail(rail, positions), values, signals.dx_m,
