@@ -79,7 +79,10 @@ def dask_client(scheduler: str | None = None, workers: int = 1):
         else:
             cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                                processes=True, dashboard_address=None,
-                                               silence_logs=logging.ERROR)
+                                               # a worker whose scheduler went away on
+                                               # Ctrl-C logs heartbeat ERRORs with a
+                                               # traceback; task errors reach the client
+                                               silence_logs=logging.CRITICAL)
             client = distributed.Client(cluster)
             client.run(die_with_parent)
         client.run(tune_allocator)
