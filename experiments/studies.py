@@ -145,7 +145,12 @@ def run_study(study, suggest: Callable, evaluate: Callable, budget: int, *,
     def give_up_when_stalled(study_, trial) -> None:
         pruned = trial.state == optuna.trial.TrialState.PRUNED
         stalled["pruned_in_a_row"] = stalled["pruned_in_a_row"] + 1 if pruned else 0
-        if stalled["pruned_in_a_row"] >= MAX_PRUNED_IN_A_ROW:
+        if stalled["pruned_in_a_row"] < MAX_PRUNED_IN_A_ROW:
+            return
+        # not while another trial runs: it completes, or its heartbeat goes stale and it is
+        # failed and retried (a killed worker's trial holds a budget slot until then, and
+        # the sampler's duplicates, pruned without a pause, used to run out the count first)
+        if not study_.get_trials(deepcopy=False, states=(running_state,)):
             study_.stop()
 
     study.optimize(objective, n_trials=None, n_jobs=n_jobs,

@@ -103,6 +103,7 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path):
     assert second.returncode == 0, text
     trials = _trials(storage)
     done = _by_state(trials, "COMPLETE")
-    assert len(done) == budget
+    states = {s: len(_by_state(trials, s)) for s in ("COMPLETE", "FAIL", "PRUNED", "RUNNING")}
+    assert len(done) == budget, (states, text[-2000:])
     assert len({t.user_attrs["sites"] for t in done}) == budget
     assert len(_by_state(trials, "FAIL")) <= 1  # at most the killed worker's trial
