@@ -140,17 +140,24 @@ def run_study(study, suggest: Callable, evaluate: Callable, budget: int, *,
         return value
 
     stop = optuna.study.MaxTrialsCallback(budget, states=(optuna.trial.TrialState.COMPLETE,))
-    stalled = {"pruned_in_a_row": 0}
+    stalled: dict = {"pruned_in_a_row": 0, "since": None}
 
     def give_up_when_stalled(study_, trial) -> None:
         pruned = trial.state == optuna.trial.TrialState.PRUNED
-        stalled["pruned_in_a_row"] = stalled["pruned_in_a_row"] + 1 if pruned else 0
+        if not pruned:
+            stalled.update(pruned_in_a_row=0, since=None)
+            return
+        stalled["pruned_in_a_row"] += 1
+        stalled["since"] = stalled["since"] or time.monotonic()
         if stalled["pruned_in_a_row"] < MAX_PRUNED_IN_A_ROW:
             return
-        # not while another trial runs: it completes, or its heartbeat goes stale and it is
-        # failed and retried (a killed worker's trial holds a budget slot until then, and
-        # the sampler's duplicates, pruned without a pause, used to run out the count first)
-        if not study_.get_trials(deepcopy=False, states=(running_state,)):
+        # While another trial runs, wait out one heartbeat grace period: a killed worker's
+        # trial holds a budget slot until it goes stale and is failed and retried, and the
+        # sampler's duplicates (pruned without a pause) used to run out the count first.
+        # Bounded, so that workers that all exhausted the space still stop.
+        waited = time.monotonic() - stalled["since"]
+        if waited >= GRACE_S + 2 * HEARTBEAT_S or \
+                not study_.get_trials(deepcopy=False, states=(running_state,)):
             study_.stop()
 
     study.optimize(objective, n_trials=None, n_jobs=n_jobs,
