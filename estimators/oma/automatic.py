@@ -112,7 +112,7 @@ def identify_modes(x: object, fs_hz: float, *, method: str = "ssi_cov", band_hz=
     if method == "fdd":
         x, fs_hz, expected_damping = _check_record(x, fs_hz, expected_damping)
         settings: dict = {"method": method}
-        band, f_low, _ = _band(x, fs_hz, band_hz, settings)
+        band, f_low = _band(x, fs_hz, band_hz, settings)
         return _run_fdd(x, fs_hz, band, f_low, expected_damping, settings, start)
     stabilisation, settings = automatic_stabilisation(
         x, fs_hz, method=method, band_hz=band_hz, references=references, max_order=max_order,
@@ -139,7 +139,7 @@ def automatic_stabilisation(x: object, fs_hz: float, *, method: str = "ssi_cov",
     x, fs_hz, expected_damping = _check_record(x, fs_hz, expected_damping)
     n_ch = x.shape[1]
     settings: dict = {"method": method}
-    band, f_low, _ = _band(x, fs_hz, band_hz, settings)
+    band, f_low = _band(x, fs_hz, band_hz, settings)
     top_fraction = TOP_OF_BAND_FRACTION if method == "ssi_cov" else PLSCF_TOP_OF_BAND_FRACTION
     q = max(1, int(fs_hz * top_fraction // band[1]))
     if q > 1:
@@ -185,7 +185,9 @@ def _check_record(x, fs_hz, expected_damping) -> tuple[np.ndarray, float, float]
     return x, fs_hz, expected_damping
 
 
-def _band(x, fs, band_hz, settings) -> tuple[tuple[float, float], float, float]:
+def _band(x, fs, band_hz, settings) -> tuple[tuple[float, float], float]:
+    """(band, f_low): the given band and its low edge, or the band around the spectral
+    peaks and the lowest peak (module docstring); both recorded in ``settings``."""
     n = x.shape[0]
     if band_hz is not None:
         try:
@@ -196,7 +198,7 @@ def _band(x, fs, band_hz, settings) -> tuple[tuple[float, float], float, float]:
             raise EstimatorValueError(
                 f"band_hz={band_hz!r} must satisfy 0 < low < high <= fs/2 = {fs / 2:g} Hz")
         settings.update(band_hz=(lo, hi), band_from="argument")
-        return (lo, hi), lo, hi
+        return (lo, hi), lo
     f, level = _normalised_spectrum(x, fs)
     floor = 10.0 / (n / fs)
     keep = (f >= floor) & (f <= 0.4 * fs)
@@ -209,7 +211,7 @@ def _band(x, fs, band_hz, settings) -> tuple[tuple[float, float], float, float]:
     band = (max(f_low / 3, floor), min(1.25 * f_high, 0.4 * fs))
     settings.update(band_hz=band, band_from="spectral peaks",
                     peaks_hz=tuple(float(p) for p in peaks))
-    return band, f_low, f_high
+    return band, f_low
 
 
 def _normalised_spectrum(x, fs) -> tuple[np.ndarray, np.ndarray]:

@@ -31,6 +31,13 @@ from __future__ import annotations
 import numpy as np
 
 
+def function_major_columns(n_modulating: int, max_degree: int, degree: int) -> np.ndarray:
+    """Indices of the degree-``degree`` columns of a regressor whose columns run over the
+    modulating functions j, then the degrees r = 0..max_degree (function-major order)."""
+    return (np.arange(n_modulating)[:, None] * (max_degree + 1)
+            + np.arange(degree + 1)[None, :]).ravel()
+
+
 class ReducedLSCF:
     """Factorised common-denominator LSCF problem up to the basis' order.
 
@@ -64,18 +71,14 @@ class ReducedLSCF:
         self._t = np.linalg.qr(np.transpose(residual, (1, 0, 2)), mode="r")  # (n_e, r, r)
         self._split_cache: tuple[int, np.ndarray, np.ndarray] | None = None
 
-    def _columns(self, p: int) -> np.ndarray:
-        """Indices of the order-p columns among the order-P ones (function-major)."""
-        return (np.arange(self.n_modulating)[:, None] * (self.max_order + 1)
-                + np.arange(p + 1)[None, :]).ravel()
-
     def _split(self, p: int) -> tuple[np.ndarray, np.ndarray]:
         """(R̃_p, C̃ = Q̃_pᵀ C[:, :, :p+1]) for order p (the last order is kept: the
         numerators of an order follow its denominator)."""
         if self._split_cache is None or self._split_cache[0] != p:
             if not 1 <= p <= self.max_order:
                 raise ValueError(f"order {p} outside 1..{self.max_order}")
-            q_p, r_p = np.linalg.qr(self._r[:, self._columns(p)], mode="complete")
+            columns = function_major_columns(self.n_modulating, self.max_order, p)
+            q_p, r_p = np.linalg.qr(self._r[:, columns], mode="complete")
             c = self._c[:, :, : p + 1]
             rotated = (q_p.T @ c.reshape(c.shape[0], -1)).reshape(c.shape)
             self._split_cache = (p, r_p[: r_p.shape[1]], rotated)

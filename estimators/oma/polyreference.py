@@ -29,6 +29,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from estimators.oma.lscf_reduction import function_major_columns
+
 
 class ReducedMatrixLSCF:
     """Factorised poly-reference LSCF problem up to degree ``basis.shape[1] − 1``.
@@ -65,11 +67,6 @@ class ReducedMatrixLSCF:
         stacked = y.reshape(n_f * self.n_outputs, -1)
         self._t = (stacked.conj().T @ stacked).real
 
-    def _x_columns(self, degree: int) -> np.ndarray:
-        n_basis = self.max_degree + 1
-        return (np.arange(self.n_modulating)[:, None] * n_basis
-                + np.arange(degree + 1)[None, :]).ravel()
-
     def solve(self, degree: int) -> tuple[np.ndarray, np.ndarray]:
         """Denominator and numerators of one degree.
 
@@ -80,7 +77,7 @@ class ReducedMatrixLSCF:
         beta : ndarray, shape (J, degree + 1, n_o, n_ref)
             Numerator coefficients β_{j,r,o}.
         """
-        cols_x = self._x_columns(degree)
+        cols_x = function_major_columns(self.n_modulating, self.max_degree, degree)
         m = (degree + 1) * self.n_ref
         r = self._r[np.ix_(cols_x, cols_x)]
         s = self._s[cols_x][:, :, :m]

@@ -134,8 +134,6 @@ def _cluster(values, shapes, orders, criteria):
             inner = np.vdot(best["sum"], unit[:, k])
             best["sum"] += unit[:, k] * (np.conj(inner) / abs(inner) if inner else 1.0)
             best["unit"] = best["sum"] / np.linalg.norm(best["sum"])
-    for c in clusters:
-        c["shape"] = c["unit"]
     return clusters
 
 
@@ -192,7 +190,7 @@ def select_modes(stabilisation: Stabilisation,
         return nothing(f"{len(values)} stable poles in {len(clusters)} clusters, but none "
                        f"recurs in {needed} of the {n_orders} orders (largest: {largest})")
     kept.sort(key=lambda c: np.median(c["f"]))
-    shape_matrix = np.array([c["shape"] / np.linalg.norm(c["shape"]) for c in kept]).T
+    shape_matrix = np.array([c["unit"] for c in kept]).T
     return ModalEstimate(
         frequencies_hz=np.array([np.median(c["f"]) for c in kept]),
         damping_ratios=np.array([np.median(c["zeta"]) for c in kept]),

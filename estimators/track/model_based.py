@@ -34,10 +34,9 @@ import scipy.fft
 from estimators.errors import EstimatorValueError, check_observation, check_rail_observation
 from estimators.track.estimates import RailProfileEstimate
 from railenv.frf import rail_frf
+from railenv.track.input_psd import contact_rail_weights
 from railenv.vehicles.parameter_groups import group_matrices
 
-#: Contact-to-rail weights (left, right) of each contact's rail.
-_RAIL_WEIGHTS = {"left": (1.0, 0.0), "right": (0.0, 1.0), "centre": (0.5, 0.5)}
 #: Relative speed variation below which the record is one block.
 CONSTANT_SPEED_TOLERANCE = 0.02
 #: Block length [s] of a varying-speed record (Hann, 50 % overlap).
@@ -109,7 +108,7 @@ def model_profile(recording, vehicle, observation: np.ndarray, *,
         vehicle.mass, vehicle.damping, vehicle.stiffness, vehicle.rail_velocity_gain,
         vehicle.rail_displacement_gain)
     rails = _rails(vehicle)
-    weights = np.array([_RAIL_WEIGHTS[ct.rail] for ct in vehicle.contacts])
+    weights = contact_rail_weights(vehicle)
     if rails == ("centre",):
         weights = weights.sum(axis=1, keepdims=True)
     lp = 0.8 * (0.5 / dx_m) * float(speed.min())
@@ -175,7 +174,7 @@ class _Model:
         n_r = self.weights.shape[1]
         prior = np.broadcast_to(np.eye(n_r), (f.size, n_r, n_r)).copy()
         if n_r == 2:
-            gamma = np.ones(f.size) * 0.0 if self.coherence is None else \
+            gamma = np.zeros(f.size) if self.coherence is None else \
                 np.clip(np.asarray(self.coherence(f / speed), float), -MAX_COHERENCE,
                         MAX_COHERENCE)
             prior[:, 0, 1] = prior[:, 1, 0] = gamma

@@ -12,6 +12,13 @@ from railenv.track.spectra import TrackSpectrum, as_spatial_frequency
 _RAIL_WEIGHTS = {"left": (1.0, 0.0), "right": (0.0, 1.0), "centre": (0.5, 0.5)}
 
 
+def contact_rail_weights(vehicle) -> np.ndarray:
+    """Weights (w_L, w_R) of the left and right rail profiles in what each contact follows,
+    shape (n_contacts, 2): (1, 0) on the left rail, (0, 1) on the right, (½, ½) on a half
+    car's centre line."""
+    return np.array([_RAIL_WEIGHTS[c.rail] for c in vehicle.contacts], dtype=float)
+
+
 def input_structure_parts(vehicle, speed_mps: float, f_hz: object) -> tuple[np.ndarray, np.ndarray]:
     """The same-rail and cross-rail parts of G_in/G_d, delay phases included.
 
@@ -21,7 +28,7 @@ def input_structure_parts(vehicle, speed_mps: float, f_hz: object) -> tuple[np.n
     """
     speed = check_positive("speed_mps", speed_mps)
     f = np.atleast_1d(as_spatial_frequency(f_hz, "f_hz"))
-    weights = np.array([_RAIL_WEIGHTS[c.rail] for c in vehicle.contacts])  # (n_c, 2)
+    weights = contact_rail_weights(vehicle)  # (n_c, 2)
     same = weights[:, :1] @ weights[:, :1].T + weights[:, 1:] @ weights[:, 1:].T
     cross = weights[:, :1] @ weights[:, 1:].T + weights[:, 1:] @ weights[:, :1].T
     tau = vehicle.contact_delays_s(speed)
