@@ -4,12 +4,17 @@ Scenarios: 17-DOF, per-element scatter 10 % (centre-of-mass offset 5 cm), FRA an
 tracks, 2 isolated defects per km, 300 s at 200 Hz, 20–30 m/s; two noise models: SNR 20 dB on
 total variance, and a data-sheet density of 1e-3 (m/s²)/√Hz. Layouts ``augmented`` and
 ``poor``. Estimators: axle-box integration, the model-based smoother (``kalman``) and FRF
-inversion (a PSD: RMS ratio only). Per (estimator, layout, noise, band): the share of (rail,
+inversion (a PSD: RMS ratio only) and, with ``--learned-dir``, the learned band-RMS regressors
+that ``benchmarks/train_learned_track.py`` trained on other track families (RMS ratio only).
+Per (estimator, layout, noise, band): the share of (rail,
 scenario) pairs passing EN 13848 (|H| and γ²), mean |H| deviation and γ²; per estimator the
 200 m section SD within 10 %, and the recall of defects ≥ 6 mm that the true D1 signal
 flags (a long shallow dip may not pass D1's 25 m limit), false alarms per km and location
-error. ``--seeds`` (default 20), ``--families``, ``--noise snr|density|both``,
-``--out`` CSV of every row.
+error, overall and on the tracks whose random D1 signal stays under the alert limit (true D1
+SD below a third of it: the rough FRA class-4 tracks, D1 SD ≈ 5.4 mm, cross a 5 mm limit some
+hundred times per km, and every near-threshold flip counts as a false alarm there).
+``--seeds`` (default 20), ``--families``, ``--noise snr|density|both``, ``--out`` CSV of every
+row.
 
 ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_track_estimators.py --seeds 20``
 """
@@ -19,6 +24,7 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -30,7 +36,7 @@ from railenv.envs.scenario import realise
 from railenv.sensors import Layout
 from railenv.standards.en13848 import compare
 
-ESTIMATORS = ("axle_box", "kalman", "frf_inversion")
+ESTIMATORS = ("axle_box", "kalman", "frf_inversion", "learned")
 DEFECT_LIMIT_M = DEFAULT_ALERT_LIMIT_M
 NOISE = {"snr": {"snr_db": 20.0}, "density": {"noise_density": 1e-3}}
 
@@ -65,7 +71,9 @@ def rows_of(evaluation, scenario, meta: dict) -> tuple[list, list]:
     alarms = tables["alarms"]
     km = (positions[-1] - positions[0]) / 1000.0 * len(signals.rails)
     large = defects[(defects["depth_m"] >= 0.006) & defects["true_alarm"]]
-    profile_rows.append({**meta, "sections": len(tables["sections"]),
+    d1_sd = float(np.mean([scenario.true_band_rms(rail, "D1") for rail in scenario.rails]))
+    profile_rows.append({**meta, "track_class": scenario.class_label, "true_d1_sd_m": d1_sd,
+                         "sections": len(tables["sections"]),
                          "sections_within": int(tables["sections"]["within"].sum()),
                          "defects_6mm_all": int((defects["depth_m"] >= 0.006).sum()),
                          "defects_6mm": len(large), "detected_6mm": int(large["detected"].sum()),
@@ -99,6 +107,9 @@ def main() -> None:
     parser.add_argument("--noise", default="both", choices=("snr", "density", "both"))
     parser.add_argument("--layouts", default="augmented,poor")
     parser.add_argument("--estimators", default=",".join(ESTIMATORS))
+    parser.add_argument("--learned-dir", default=None,
+                        help="folder of <layout>_<noise>/ models (train_learned_track.py); "
+                             "without it the learned estimator is skipped")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
@@ -112,8 +123,14 @@ def main() -> None:
                 for layout_name in args.layouts.split(","):
                     layout = Layout.preset(layout_name, scenario.nominal)
                     for estimator in args.estimators.split(","):
-                        processing = ProcessingConfig.default_for(scenario.nominal,
-                                                                  track_estimator=estimator)
+                        extra = {}
+                        if estimator == "learned":
+                            if args.learned_dir is None:
+                                continue
+                            extra["learned_model"] = str(
+                                Path(args.learned_dir) / f"{layout_name}_{noise}")
+                        processing = ProcessingConfig.default_for(
+                            scenario.nominal, track_estimator=estimator, **extra)
                         start = time.perf_counter()
                         evaluation = evaluate_on(layout, processing, scenario)
                         meta = {"noise": noise, "family": family, "seed": seed,
@@ -134,12 +151,16 @@ def main() -> None:
     print(markdown(summary))
     if len(profiles):
         grouped = profiles.groupby(["noise", "layout", "estimator"]).sum(numeric_only=True)
+        smooth = profiles[profiles["true_d1_sd_m"] < DEFECT_LIMIT_M / 3].groupby(
+            ["noise", "layout", "estimator"]).sum(numeric_only=True)
         out = pd.DataFrame({
             "sections within 10 %": grouped["sections_within"] / grouped["sections"],
             "recall ≥ 6 mm": grouped["detected_6mm"] / grouped["defects_6mm"],
             "false alarms / km": grouped["false_alarms"] / grouped["rail_km"],
             "false alarms / km, truth < 80 % AL": grouped["false_alarms_below_80pct"]
             / grouped["rail_km"],
+            "false alarms / km, D1 SD < AL/3": smooth["false_alarms"] / smooth["rail_km"],
+            "recall, D1 SD < AL/3": smooth["detected_6mm"] / smooth["defects_6mm"],
             "location error [m]": profiles.groupby(["noise", "layout", "estimator"])[
                 "location_error_m"].mean(),
         })
