@@ -4,8 +4,9 @@ Scenarios: 17-DOF, per-element scatter 10 % (centre-of-mass offset 5 cm), FRA an
 tracks, 2 isolated defects per km, 300 s at 200 Hz, 20–30 m/s; two noise models: SNR 20 dB on
 total variance, and a data-sheet density of 1e-3 (m/s²)/√Hz. Layouts ``augmented`` and
 ``poor``. Estimators: axle-box integration, the model-based smoother (``kalman``) and FRF
-inversion (a PSD: RMS ratio only) and, with ``--learned-dir``, the learned band-RMS regressors
-that ``benchmarks/train_learned_track.py`` trained on other track families (RMS ratio only).
+inversion (a PSD: RMS ratio only) and, with ``--learned NAME=DIR`` (repeatable), the learned
+band-RMS regressors ``benchmarks/train_learned_track.py`` saved in DIR, as estimator NAME (RMS
+ratio only).
 Per (estimator, layout, noise, band): the share of (rail,
 scenario) pairs passing EN 13848 (|H| and γ²), mean |H| deviation and γ²; per estimator the
 200 m section SD within 10 %, and the recall of defects ≥ 6 mm that the true D1 signal
@@ -36,7 +37,7 @@ from railenv.envs.scenario import realise
 from railenv.sensors import Layout
 from railenv.standards.en13848 import compare
 
-ESTIMATORS = ("axle_box", "kalman", "frf_inversion", "learned")
+ESTIMATORS = ("axle_box", "kalman", "frf_inversion")
 DEFECT_LIMIT_M = DEFAULT_ALERT_LIMIT_M
 NOISE = {"snr": {"snr_db": 20.0}, "density": {"noise_density": 1e-3}}
 
@@ -107,9 +108,9 @@ def main() -> None:
     parser.add_argument("--noise", default="both", choices=("snr", "density", "both"))
     parser.add_argument("--layouts", default="augmented,poor")
     parser.add_argument("--estimators", default=",".join(ESTIMATORS))
-    parser.add_argument("--learned-dir", default=None,
-                        help="folder of <layout>_<noise>/ models (train_learned_track.py); "
-                             "without it the learned estimator is skipped")
+    parser.add_argument("--learned", action="append", default=[], metavar="NAME=DIR",
+                        help="learned models in DIR/<layout>_<noise>/ "
+                             "(train_learned_track.py), scored as estimator NAME")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
@@ -122,15 +123,13 @@ def main() -> None:
                 scenario = realise(config, seed)
                 for layout_name in args.layouts.split(","):
                     layout = Layout.preset(layout_name, scenario.nominal)
-                    for estimator in args.estimators.split(","):
-                        extra = {}
-                        if estimator == "learned":
-                            if args.learned_dir is None:
-                                continue
-                            extra["learned_model"] = str(
-                                Path(args.learned_dir) / f"{layout_name}_{noise}")
-                        processing = ProcessingConfig.default_for(
-                            scenario.nominal, track_estimator=estimator, **extra)
+                    runs = [(name, {"track_estimator": name})
+                            for name in args.estimators.split(",")]
+                    runs += [(name, {"track_estimator": "learned", "learned_model": str(
+                        Path(folder) / f"{layout_name}_{noise}")})
+                        for name, folder in (item.split("=", 1) for item in args.learned)]
+                    for estimator, settings in runs:
+                        processing = ProcessingConfig.default_for(scenario.nominal, **settings)
                         start = time.perf_counter()
                         evaluation = evaluate_on(layout, processing, scenario)
                         meta = {"noise": noise, "family": family, "seed": seed,

@@ -2,11 +2,12 @@
 
 One MLP band-RMS regressor (:mod:`estimators.learned.models`) per layout (``augmented``,
 ``poor``) and noise model (SNR 20 dB, 1e-3 (m/s²)/√Hz), trained on scenarios that differ from
-the table's in everything the table varies: seeds 10 000 and up (the table uses 0-19), track
-families Sussman and ISO 8608 (the table's are FRA and German: out of class for the track
-family), the same 17-DOF per-element scatter 10 %, centre-of-mass offset, defects and speeds.
-Saved under ``--out`` (default ``.cache/learned_track``) as ``<layout>_<noise>/``; datasets are
-cached in ``<out>/datasets``. ``benchmarks/bench_track_estimators.py --learned-dir`` scores them.
+the table's scenarios: seeds 10 000 and up (the table uses 0-19), track families ``--families``
+(default Sussman and ISO 8608; the table's are FRA and German, so the default is out of class
+for the track family, and ``--families fra,german`` the in-class comparison), the same 17-DOF
+per-element scatter 10 %, centre-of-mass offset, defects and speeds. Saved under ``--out``
+(default ``.cache/learned_track``) as ``<layout>_<noise>/``; datasets are cached in
+``<out>/datasets``. ``benchmarks/bench_track_estimators.py --learned NAME=OUT`` scores them.
 
 ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/train_learned_track.py --samples 400``
 """
@@ -25,13 +26,13 @@ from railenv.envs.datasets import generate_cached
 from railenv.envs.scenario import realise
 from railenv.sensors import Layout
 
-TRAIN_FAMILIES = ["sussman", "iso8608"]
+TRAIN_FAMILIES = "sussman,iso8608"
 FIRST_SEED = 10_000
 
 
-def spec_for(layout_name: str, noise: str, samples: int) -> DatasetSpec:
+def spec_for(layout_name: str, noise: str, samples: int, families: list) -> DatasetSpec:
     scenario = {"vehicle": "17dof", "parameter_scatter": 0.10, "scatter_kind": "element",
-                "body_com_offset_m": 0.05, "profile_family": TRAIN_FAMILIES,
+                "body_com_offset_m": 0.05, "profile_family": families,
                 "isolated_defects_per_km": 2.0, **NOISE[noise]}
     from railenv.envs.datasets import spec_scenario
 
@@ -46,13 +47,14 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=400)
     parser.add_argument("--layouts", default="augmented,poor")
     parser.add_argument("--noise", default="snr,density")
+    parser.add_argument("--families", default=TRAIN_FAMILIES)
     parser.add_argument("--out", default=".cache/learned_track")
     args = parser.parse_args()
     out = Path(args.out)
     for noise in args.noise.split(","):
         for layout_name in args.layouts.split(","):
             start = time.perf_counter()
-            spec = spec_for(layout_name, noise, args.samples)
+            spec = spec_for(layout_name, noise, args.samples, args.families.split(","))
             dataset = generate_cached(spec, out / "datasets")
             generated = time.perf_counter() - start
             model = train(dataset, TrainConfig(target="band_rms"))

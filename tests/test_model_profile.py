@@ -59,6 +59,32 @@ def test_smoother_recovers_the_profile_with_the_exact_model():
     assert all(np.isfinite(std[("centre", b)]) and std[("centre", b)] > 0 for b in ("D1", "D2"))
 
 
+def test_rail_following_axle_boxes_carry_only_the_quasi_static_model_error():
+    """Axle boxes of the half car follow the rail (E, no wheel mass): their response is all
+    quasi-static, T − T_qs = 0, so the dynamic model error ε_d cannot change the estimate,
+    while ε_q does; with ε_q = 3 % on four fused channels D1 shrinks by ~ε_q²/4 ≈ 0.02 %
+    (10 % of the whole response would shrink it by 0.25 %). Measured 0.021 % and 0.206 %."""
+    car, profile, response, _ = _half_car_run(seed=3, snr=60.0)
+    axle_boxes = railenv.measure(response, railenv.Layout(["Z1", "Z2", "Z3", "Z4"]),
+                                 snr_db=60.0, rng=np.random.default_rng(3))
+    saved = mb.MODEL_ERROR, mb.QUASI_STATIC_ERROR
+    try:
+        base = _smooth(car, axle_boxes, 25.0, 60.0)
+        mb.MODEL_ERROR = 0.5
+        no_change = _smooth(car, axle_boxes, 25.0, 60.0)
+        mb.MODEL_ERROR, mb.QUASI_STATIC_ERROR = saved[0], 0.1
+        whole = _smooth(car, axle_boxes, 25.0, 60.0)
+    finally:
+        mb.MODEL_ERROR, mb.QUASI_STATIC_ERROR = saved
+    assert np.allclose(no_change.rails["centre"], base.rails["centre"], rtol=0,
+                       atol=1e-9 * base.rails["centre"].std())
+    truth = _truth_on(base, response, profile, car)
+    d1 = compare(truth, base.rails["centre"], base.dx_m).set_index("band").loc["D1"]
+    d1_whole = compare(truth, whole.rails["centre"], whole.dx_m).set_index("band").loc["D1"]
+    assert d1["pass"] and d1["H_mean_dev_pct"] < 0.05, d1
+    assert 0.15 < d1_whole["H_mean_dev_pct"] < 0.35, d1_whole
+
+
 def test_interpolated_frf_matches_the_exact_one():
     car, _, _, recording = _half_car_run(seed=1)
     default = _smooth(car, recording, 25.0, 30.0).rails["centre"]
