@@ -124,7 +124,7 @@ def main() -> None:
                 for layout_name in args.layouts.split(","):
                     layout = Layout.preset(layout_name, scenario.nominal)
                     runs = [(name, {"track_estimator": name})
-                            for name in args.estimators.split(",")]
+                            for name in args.estimators.split(",") if name]
                     runs += [(name, {"track_estimator": "learned", "learned_model": str(
                         Path(folder) / f"{layout_name}_{noise}")})
                         for name, folder in (item.split("=", 1) for item in args.learned)]
