@@ -62,8 +62,10 @@ def test_smoother_recovers_the_profile_with_the_exact_model():
 def test_rail_following_axle_boxes_carry_only_the_quasi_static_model_error():
     """Axle boxes of the half car follow the rail (E, no wheel mass): their response is all
     quasi-static, T − T_qs = 0, so the dynamic model error ε_d cannot change the estimate,
-    while ε_q does; with ε_q = 3 % on four fused channels D1 shrinks by ~ε_q²/4 ≈ 0.02 %
-    (10 % of the whole response would shrink it by 0.25 %). Measured 0.021 % and 0.206 %."""
+    while ε_q does. At unit gain the D1 transfer stays 1 whatever error is assumed (measured
+    |H| 0.055 % with ε_q = 3 % and 10 %; the plain posterior mean shrank by 0.02 % and 0.21 %,
+    ~ε_q²/4 on four fused channels), and the reported D1 error std grows with ε_q, by at
+    most 10/3 (measured 2.36: the white floor is the rest)."""
     car, profile, response, _ = _half_car_run(seed=3, snr=60.0)
     axle_boxes = railenv.measure(response, railenv.Layout(["Z1", "Z2", "Z3", "Z4"]),
                                  snr_db=60.0, rng=np.random.default_rng(3))
@@ -79,10 +81,12 @@ def test_rail_following_axle_boxes_carry_only_the_quasi_static_model_error():
     assert np.allclose(no_change.rails["centre"], base.rails["centre"], rtol=0,
                        atol=1e-9 * base.rails["centre"].std())
     truth = _truth_on(base, response, profile, car)
-    d1 = compare(truth, base.rails["centre"], base.dx_m).set_index("band").loc["D1"]
-    d1_whole = compare(truth, whole.rails["centre"], whole.dx_m).set_index("band").loc["D1"]
-    assert d1["pass"] and d1["H_mean_dev_pct"] < 0.05, d1
-    assert 0.15 < d1_whole["H_mean_dev_pct"] < 0.35, d1_whole
+    for estimate in (base, whole):
+        d1 = compare(truth, estimate.rails["centre"], estimate.dx_m).set_index("band").loc["D1"]
+        assert d1["pass"] and d1["H_mean_dev_pct"] < 0.1, d1
+    ratio = whole.info["band_error_std_m"][("centre", "D1")] / \
+        base.info["band_error_std_m"][("centre", "D1")]
+    assert 2.0 < ratio <= 0.1 / 0.03, ratio
 
 
 def test_interpolated_frf_matches_the_exact_one():

@@ -29,7 +29,7 @@ def _check_values(ns: dict) -> None:
 
     car = ns["car"]
     # the model-based smoother on the data-sheet-noise recording: D1 and D2 pass (measured
-    # |H| 0.3 % and 3.0 %, γ² 0.9999 and 0.965); D3 has no track content beyond 100 m here
+    # |H| 0.25 % and 1.1 %, γ² 0.9999 and 0.964); D3 has no track content beyond 100 m here
     kf = ns["kf_table"].set_index("band")
     assert kf.loc["D1", "pass"] and kf.loc["D2", "pass"]
     # one-call OMA on the 3-DOF chain: every mode within 1 % (measured 0.3 % SSI, 0.2 % pLSCF)

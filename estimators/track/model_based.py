@@ -1,4 +1,5 @@
-"""Rail profiles from every sensor through a vehicle model: the optimal linear smoother.
+"""Rail profiles from every sensor through a vehicle model: the optimal linear smoother, at
+unit gain.
 
 Model (constant speed V over a block; f temporal frequency): the rail profiles under the
 leading contact, r(t) = [r_L, r_R] (or the centre line of a half car), reach contact c τ_c
@@ -18,10 +19,11 @@ masses, springs and dampers set, with the larger relative error ε_d (:data:`MOD
 ε_q (:data:`QUASI_STATIC_ERROR`, 3 %) of the whole response. An axle box below its
 wheel-on-track resonance thus carries ~3 %, not 10 %. Measured over 5 seeds × FRA/German ×
 both noise models × both layouts (per-element scatter 10 %), against 10 % of the whole
-response: the mean |H| deviation fell in 11 of 12 (noise, layout, band) cells (poor layout,
-SNR 20 dB: D1 1.08 → 0.76 %, D2 3.76 → 3.33 %, D3 5.00 → 4.42 %; data-sheet noise D1 0.61 →
-0.21 %), γ² within 0.0007; with ε_q = 0 the README's Sussman C case fails D2 (γ² 0.950),
-with 3 % it passes (0.965), with 10 % of everything 0.989.
+response (on the plain posterior mean): the mean |H| deviation fell in 11 of 12 (noise,
+layout, band) cells (poor layout, SNR 20 dB: D1 1.08 → 0.76 %, D2 3.76 → 3.33 %, D3 5.00 →
+4.42 %; data-sheet noise D1 0.61 → 0.21 %), γ² within 0.0007; with ε_q = 0 the README's
+Sussman C case fails D2 (γ² 0.950), with 3 % it passes (0.965), with 10 % of everything
+0.989.
 The posterior mean and covariance are
 
     R̂ = S_R Tᴴ (T S_R Tᴴ + S_N)⁻¹ Y,   P = S_R − S_R Tᴴ (T S_R Tᴴ + S_N)⁻¹ T S_R,
@@ -31,12 +33,25 @@ Kalman filter followed by a Rauch–Tung–Striebel smoother converges to (the s
 KF+RTS gain, Kailath, Sayed & Hassibi 2000, ch. 7–8): computed line by line, it fuses axle
 boxes, bogies and body, the delays in space included, in a few batched n_ch × n_ch solves.
 Where the vehicle transmits little (long wavelengths seen by accelerometers) it falls back
-on the prior, i.e. it shrinks towards 0; P says by how much, per EN 13848 band. The shrinkage
-is what a minimum-mean-square estimate costs in amplitude: for one rail and an exact model the
-transfer of the estimate against the truth is H = K = S/(S + N_eff) per line, which is also
-its coherence γ², so |H| − 1 = γ² − 1 < 0. An unbiased estimate (axle-box integration) has
-|H| ≈ 1 and a lower γ²; dividing K out makes this one unbiased too, but only with a model
-whose K is right, which fails where K is small.
+on the prior, i.e. it shrinks towards 0.
+
+Unit gain. That shrinkage is what a minimum-mean-square estimate costs in amplitude: for one
+rail and an exact model its transfer against the truth is K = S/(S + N_eff) per line, which
+is also its coherence γ², so |H| − 1 = γ² − 1 < 0, while an unbiased estimate (axle-box
+integration) has |H| ≈ 1 and a lower γ². EN 13848 checks both, and a track engineer reads
+amplitudes, so the estimate is divided per line by its expected transfer against the true
+rail, K_r = (G T S_R)_rr / (S_R)_rr — with two rails the other rail's share through Γ
+counts, and dividing by (G T)_rr alone over-corrects wherever Γ is near 1 (poor layout, SNR
+20 dB, D2 |H| 11.5 %, i.e. failing, over 4 seeds × FRA/German). Dividing by a line-wise
+real gain leaves γ² unchanged. Below K_r = :data:`MIN_UNIT_GAIN` (the rail is less than
+half recovered) the estimate is divided by that floor instead, so noise and model error are
+amplified at most fourfold in power. Measured over 4 seeds × FRA/German × both noise models
+× both layouts against the plain posterior mean: mean |H| deviation poor layout, SNR 20 dB,
+D1 0.68 → 0.29 %, D2 3.39 → 0.92 %, D3 4.72 → 1.52 %; augmented 0.45/0.55/0.48 →
+0.42/0.47/0.46 %; γ² the same to 0.0002; floors 0.2 and 0.5 alike, 0.001 lowers γ² at the
+data-sheet density (D3 0.9983 → 0.9959). ``info["band_error_std_m"]`` is the std of this
+estimate's error, diag(A (T S_R Tᴴ + S_N) Aᴴ − A T S_R − S_R Tᴴ Aᴴ + S_R) for the applied
+gain A, per EN 13848 band.
 
 A speed history is handled block by block: Hann-windowed blocks with 50 % overlap
 (overlap-add), each at its own mean speed; one block when the speed varies by less than 2 %.
@@ -64,6 +79,8 @@ BLOCK_S = 20.0
 MODEL_ERROR = 0.1
 #: Relative error ε_q of the whole predicted response (static shape), added to S_N.
 QUASI_STATIC_ERROR = 0.03
+#: Smallest expected transfer the estimate is divided by (module docstring: unit gain).
+MIN_UNIT_GAIN = 0.5
 #: Lowest noise floor the smoother assumes, as a fraction of a channel's mean power density.
 MIN_NOISE_FRACTION = 1e-6
 #: Relative frequency step of the FRF grid the smoother interpolates from.
@@ -211,7 +228,15 @@ class _Model:
         total = signal + noise[:, :, None] * np.eye(noise.shape[1])[None]
         g = np.swapaxes(np.linalg.solve(total, np.swapaxes(np.conj(cross), 1, 2)), 1, 2)
         g = np.conj(g)  # (S_R Tᴴ) total⁻¹ with total Hermitian
-        posterior = prior - g @ t @ prior
+        # unit gain: divide out the smoother's expected transfer against the true rail r,
+        # K_r = (G T S_R)_rr / (S_R)_rr (the other rail's share through Γ included), floored
+        k = np.real(np.diagonal(g @ t @ prior, axis1=1, axis2=2)) / \
+            np.real(np.diagonal(prior, axis1=1, axis2=2))
+        g = g / np.maximum(k, MIN_UNIT_GAIN)[:, :, None]
+        # error covariance of the estimate A Y (A = g): A total Aᴴ − A T S_R − S_R Tᴴ Aᴴ + S_R
+        gt_prior = g @ t @ prior
+        posterior = g @ total @ np.conj(np.swapaxes(g, 1, 2)) - gt_prior \
+            - np.conj(np.swapaxes(gt_prior, 1, 2)) + prior
         return g, np.real(np.diagonal(posterior, axis1=1, axis2=2))
 
     def _quasi_static(self, f: np.ndarray) -> np.ndarray:
