@@ -6,11 +6,13 @@ Checks per channel (x of shape (n_samples, n_channels)):
 * ``dropout`` — a run of identical consecutive samples lasting at least ``min_flat_s`` (a live
   accelerometer on a running vehicle never reads exactly the same value for long);
 * ``spikes`` — isolated samples further than ``spike_sigmas`` robust standard deviations
-  (1.4826 × MAD) from the median whose two neighbours are both within half that distance
-  (Gaussian-like vibration essentially never reaches 10 σ, and a single-sample spike leaves
-  its neighbours at the vibration's level). The genuine response to a track defect — a dip
-  passes in several samples, rising and falling through its neighbours — is not flagged: at
-  200 Hz a 1.2 m, 5 mm dip at 22 m/s drives an axle box to 20 σ over 2–4 samples in a row;
+  (1.4826 × MAD) from the median with every other sample within ±:data:`SPIKE_ISOLATION_S`
+  (50 ms) inside half that distance (Gaussian-like vibration essentially never reaches 10 σ,
+  and a single-sample spike leaves its neighbourhood at the vibration's level). The genuine
+  response to a track defect is not flagged: at 200 Hz a 1.2 m, 5 mm dip at 22 m/s drives an
+  axle box to 20 σ over 2–4 samples in a row, and its ringing can leave one sample beyond
+  10 σ between two under 5 σ (an 11 mm, 1.5 m dip at 25 m/s: −10.4 σ between 3.6 and 3.3 σ,
+  20 ms after the 12.7 σ peak), which a test of the two neighbours alone called a spike;
 * ``clipping`` — at least ``clip_fraction`` of the samples at the channel's extreme value.
 
 Gain errors (thesis 5.5, sensor Z12) are not detectable from one channel alone; they need a
@@ -26,6 +28,9 @@ import numpy as np
 from estimators.errors import EstimatorValueError
 
 ROBUST_SIGMA = 1.4826  # MAD → standard deviation for Gaussian data
+#: Half-width [s] of the neighbourhood a spike must stand alone in (every other sample within
+#: half the spike threshold).
+SPIKE_ISOLATION_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -80,9 +85,8 @@ def screen_channels(x: object, fs_hz: float, *, min_flat_s: float = 0.5,
         deviation = np.abs(col - np.median(col))
         sigma = ROBUST_SIGMA * np.median(deviation)
         if sigma > 0:
-            quiet = np.concatenate([[True], deviation < 0.5 * spike_sigmas * sigma, [True]])
-            isolated = (deviation > spike_sigmas * sigma) & quiet[:-2] & quiet[2:]
-            n_spikes = int(np.sum(isolated))
+            n_spikes = _isolated_spikes(deviation / sigma, spike_sigmas,
+                                        max(1, round(SPIKE_ISOLATION_S * fs_hz)))
             if n_spikes:
                 ok[j], reasons[j] = False, (f"spikes: {n_spikes} isolated samples beyond "
                                             f"{spike_sigmas:g} robust σ")
@@ -93,3 +97,14 @@ def screen_channels(x: object, fs_hz: float, *, min_flat_s: float = 0.5,
             if at_peak >= max(3, clip_fraction * n):
                 ok[j], reasons[j] = False, f"clipping: {at_peak} samples at ±{peak:.3g}"
     return ChannelScreen(ok, reasons)
+
+
+def _isolated_spikes(z: np.ndarray, threshold: float, half_width: int) -> int:
+    """Samples with z > threshold whose every other sample within ±half_width is below
+    threshold / 2."""
+    count = 0
+    for k in np.nonzero(z > threshold)[0]:
+        window = z[max(0, k - half_width):k + half_width + 1]
+        if np.sum(window >= 0.5 * threshold) == 1:
+            count += 1
+    return count

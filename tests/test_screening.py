@@ -49,3 +49,18 @@ def test_screening_rejects_bad_input():
         screen_channels(np.ones(10), 100.0)
     with pytest.raises(ValueError, match="fs_hz"):
         screen_channels(np.ones((10, 2)), 0.0)
+
+
+def test_a_defect_s_ringing_is_not_a_spike_but_a_lone_sample_is():
+    """The axle-box samples (in robust σ) around an 11 mm, 1.5 m cosine dip at 25 m/s
+    (FRA seed 9, Z31, 200 Hz): the ringing leaves −10.4 σ between 3.6 and 3.3 σ, 20 ms after
+    the 12.7 σ peak. Alone, the same −10.4 σ sample is a spike."""
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((40_000, 2))
+    transient = [4.9, 10.7, 12.7, 5.9, 1.5, -3.6, -10.4, -3.3, 2.3, -1.0]
+    x[20_000:20_010, 0] = transient
+    x[20_000:20_010, 1] = 0.0
+    x[20_006, 1] = -10.4
+    screen = screen_channels(x, 200.0)
+    assert screen.ok[0], screen.reasons
+    assert not screen.ok[1] and "spikes: 1 isolated" in screen.reasons[1]
