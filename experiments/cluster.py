@@ -15,16 +15,19 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import signal
+import threading
+import time
 
 from railenv.errors import RailenvValueError
 
 logger = logging.getLogger(__name__)
+#: How often [s] gather_in_order looks for finished tasks and for Ctrl-C.
+POLL_S = 0.05
 
 
 def die_with_parent() -> None:
     """Ask the kernel to kill this process when its parent dies (Linux; elsewhere no-op)."""
-    import signal
-
     try:
         import ctypes
 
@@ -99,19 +102,38 @@ def dask_client(scheduler: str | None = None, workers: int = 1):
 
 def gather_in_order(client, futures: list, bar=None) -> list:
     """Results of ``futures`` in their order (a progress ``bar`` advances as they finish);
-    Ctrl-C cancels the unfinished ones and raises Interrupted with the finished results."""
+    Ctrl-C cancels the unfinished ones and raises Interrupted with the finished results.
+
+    Ctrl-C only sets a flag that the loop polls every :data:`POLL_S`, so no KeyboardInterrupt
+    is raised inside Dask's client code: with the blocking ``as_completed`` iteration one
+    Ctrl-C was lost and the run went on to the end (once in two full test runs; where Dask
+    swallowed it was not established)."""
     import distributed
 
     from experiments.runs import Interrupted
 
     done: dict = {}
     index = {f.key: i for i, f in enumerate(futures)}
+    interrupted = threading.Event()
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set()) if main else None
     try:
-        for future in distributed.as_completed(futures):
-            done[index[future.key]] = future.result()
-            if bar is not None:
-                bar.update()
+        pending = distributed.as_completed(futures)
+        while not pending.is_empty():
+            if interrupted.is_set():
+                raise KeyboardInterrupt
+            if not pending.has_ready():
+                time.sleep(POLL_S)
+                continue
+            for future in pending.next_batch(block=False):
+                done[index[future.key]] = future.result()
+                if bar is not None:
+                    bar.update()
     except KeyboardInterrupt:
         client.cancel([f for i, f in enumerate(futures) if i not in done])
         raise Interrupted([done[i] for i in sorted(done)], len(futures)) from None
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, signal.default_int_handler if previous is None
+                          else previous)
     return [done[i] for i in range(len(futures))]
