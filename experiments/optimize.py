@@ -314,7 +314,8 @@ def _optuna(objective: LayoutObjective, method: str, k: int, seed: int, storage:
     budget = objective.budget
     objective.budget = 10**9  # the study enforces the budget across its workers
     try:
-        why = run_study(study, suggest, evaluate, budget, progress=bar.update, n_jobs=workers)
+        why = run_study(study, suggest, evaluate, budget, progress=bar.update, n_jobs=workers,
+                        storage=storage)
     finally:
         objective.budget = budget
     return study, why

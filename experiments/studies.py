@@ -7,8 +7,9 @@ study in an RDB storage (SQLite file, PostgreSQL server), without a scheduler of
   budget of completed trials is reached. A worker that joins a finished study does nothing.
 * Dead workers are found by Optuna's heartbeat (every :data:`HEARTBEAT_S` s; a RUNNING trial
   without one for :data:`GRACE_S` s is failed) and ``RetryHeartbeatStaleTrialCallback``
-  retries its trial once. Nothing is marked failed on start-up: a RUNNING trial may belong to
-  a live worker.
+  retries its trial once; a trial whose worker died before its first heartbeat gets one from
+  the next worker that sees it (:func:`heartbeat_once`), so it goes stale too. Nothing is
+  marked failed on start-up: a RUNNING trial may belong to a live worker.
 * No layout is evaluated twice in a study: a trial whose layout another trial completed (or
   is evaluating) is pruned, with the known value reported, so samplers still learn from it.
   Each trial records its layout before it looks, so of two workers that draw the same layout
@@ -94,6 +95,22 @@ def open_study(storage: str | None, name: str, directions: list[str], make_sampl
     return study
 
 
+def heartbeat_once(backend, study_id: int, running_numbers: list, given: set) -> None:
+    """Record one heartbeat, once per trial, for the RUNNING trials this worker sees.
+
+    Optuna's stale-trial check skips a RUNNING trial that has no heartbeat at all, which is
+    what a worker killed between creating a trial and its first heartbeat leaves behind: the
+    trial held a budget slot for ever and the resumed study stopped at 29 of 30 (measured:
+    1 of 3 kill-and-resume runs, 201 pruned trials). With one heartbeat it goes stale after
+    :data:`GRACE_S` like any other and is failed and retried; a live trial's own heartbeats
+    overwrite the extra one, so it costs a live worker nothing."""
+    for number in running_numbers:
+        if number not in given:
+            given.add(number)
+            backend.record_heartbeat(
+                backend.get_trial_id_from_study_id_trial_number(study_id, number))
+
+
 def completed(study) -> list:
     import optuna
 
@@ -101,23 +118,31 @@ def completed(study) -> list:
 
 
 def run_study(study, suggest: Callable, evaluate: Callable, budget: int, *,
-              progress=None, n_jobs: int = 1) -> str:
+              progress=None, n_jobs: int = 1, storage: str | None = None) -> str:
     """Run trials until the study holds ``budget`` completed ones; returns why it stopped.
 
     ``suggest(trial)`` returns the canonical layout key (a string) of a trial, ``evaluate(key)``
-    its objective value(s); ``progress`` is called once per trial this worker completes.
+    its objective value(s); ``progress`` is called once per trial this worker completes;
+    ``storage`` is the study's RDB URL (None in memory), for :func:`heartbeat_once`.
     """
     import optuna
 
     running_state = optuna.trial.TrialState.RUNNING
     if len(completed(study)) >= budget:
         return f"study {study.study_name!r} already has its {budget} completed trials"
+    backend = _STORAGES.get(storage) if storage is not None else None
+    study_id = backend.get_study_id_from_name(study.study_name) if backend else None
+    given: set = set()
 
     def objective(trial):
         key = suggest(trial)
         trial.set_user_attr("sites", key)
         # one snapshot: a trial that completes between two queries would count in neither
         snapshot = study.get_trials(deepcopy=False)
+        if backend is not None:
+            heartbeat_once(backend, study_id, [t.number for t in snapshot if t.state ==
+                                               running_state and t.number != trial.number],
+                           given)
         finished = [t for t in snapshot if t.state == optuna.trial.TrialState.COMPLETE]
         same = next((t for t in finished if t.user_attrs.get("sites") == key), None)
         if same is not None:  # answered from the study, not re-evaluated

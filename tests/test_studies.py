@@ -107,3 +107,26 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path):
     assert len(done) == budget, (states, text[-2000:])
     assert len({t.user_attrs["sites"] for t in done}) == budget
     assert len(_by_state(trials, "FAIL")) <= 1  # at most the killed worker's trial
+
+
+def test_a_trial_whose_worker_died_before_its_first_heartbeat_is_failed_and_retried(
+        tmp_path, monkeypatch):
+    """A RUNNING trial with no heartbeat row (``ask`` without ``optimize``: a worker killed
+    between creating a trial and its first heartbeat) is skipped by Optuna's stale check.
+    The next worker gives it one heartbeat, so after the grace period it is failed and the
+    budget completes (without: 200 pruned trials, then a stop at 4 of 5)."""
+    import optuna
+
+    from experiments import studies
+
+    monkeypatch.setattr(studies, "HEARTBEAT_S", 1)
+    monkeypatch.setattr(studies, "GRACE_S", 2)
+    url = f"sqlite:///{tmp_path / 'orphan.db'}"
+    study = studies.open_study(url, "orphan", ["maximize"],
+                               lambda s: optuna.samplers.RandomSampler(seed=s), 0)
+    orphan = study.ask()
+    orphan.set_user_attr("sites", "never")
+    why = studies.run_study(study, lambda t: str(t.suggest_int("x", 0, 10**6)),
+                            lambda key: float(key), 5, storage=url)
+    assert "completed its 5 trials" in why, why
+    assert study.trials[orphan.number].state == optuna.trial.TrialState.FAIL
