@@ -22,8 +22,7 @@ from bench_track_estimators import NOISE
 
 from estimators.learned.dataset import DatasetSpec
 from estimators.learned.models import TrainConfig, train
-from railenv.envs.datasets import generate_cached
-from railenv.envs.scenario import realise
+from railenv.envs.datasets import generate_cached, spec_scenario
 from railenv.sensors import Layout
 
 TRAIN_FAMILIES = "sussman,iso8608"
@@ -34,10 +33,7 @@ def spec_for(layout_name: str, noise: str, samples: int, families: list) -> Data
     scenario = {"vehicle": "17dof", "parameter_scatter": 0.10, "scatter_kind": "element",
                 "body_com_offset_m": 0.05, "profile_family": families,
                 "isolated_defects_per_km": 2.0, **NOISE[noise]}
-    from railenv.envs.datasets import spec_scenario
-
-    probe = DatasetSpec(scenario, ("probe",), (0,))
-    nominal = realise(spec_scenario(probe), FIRST_SEED).nominal
+    nominal = spec_scenario(DatasetSpec(scenario, ("probe",), (0,))).vehicle
     sites = tuple(Layout.preset(layout_name, nominal).sites)
     return DatasetSpec(scenario, sites, tuple(range(FIRST_SEED, FIRST_SEED + samples)))
 

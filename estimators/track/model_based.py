@@ -201,6 +201,10 @@ class _Model:
         self.weights, self.noise, self.coherence, self.lp = weights, noise, coherence, lp
         self.log_f, self.log_s = np.log(f_in), np.log(s_in)
         self._frf_cache: dict = {}
+        # C F(0) + E: the channels' displacement per contact displacement when the vehicle
+        # follows the rails quasi-statically (its suspension's static deflection shape)
+        static = np.real(rail_frf(*mats, np.array([0.0]), "displacement")[0])
+        self.static_frf = c @ static + e
 
     def gain(self, f: np.ndarray, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Smoother gain G(f) (n_f, n_rails, n_ch) and posterior covariance diagonal
@@ -208,7 +212,8 @@ class _Model:
         h = self._channel_frf(f)  # (n_f, n_ch, n_c)
         delay = np.exp(-2j * np.pi * f[:, None] * (self.lags_m / speed)[None, :])
         t = np.einsum("foc,fc,cr->for", h, delay, self.weights)  # (n_f, n_ch, n_r)
-        t_dyn = t - np.einsum("foc,fc,cr->for", self._quasi_static(f), delay, self.weights)
+        t_qs = self.static_frf[None] * (-(2 * np.pi * f) ** 2)[:, None, None]
+        t_dyn = t - np.einsum("foc,fc,cr->for", t_qs, delay, self.weights)
         s_d = np.exp(np.interp(np.log(f), self.log_f, self.log_s))
         n_r = self.weights.shape[1]
         prior = np.broadcast_to(np.eye(n_r), (f.size, n_r, n_r)).copy()
@@ -230,22 +235,14 @@ class _Model:
         g = np.conj(g)  # (S_R Tᴴ) total⁻¹ with total Hermitian
         # unit gain: divide out the smoother's expected transfer against the true rail r,
         # K_r = (G T S_R)_rr / (S_R)_rr (the other rail's share through Γ included), floored
-        k = np.real(np.diagonal(g @ t @ prior, axis1=1, axis2=2)) / \
-            np.real(np.diagonal(prior, axis1=1, axis2=2))
-        g = g / np.maximum(k, MIN_UNIT_GAIN)[:, :, None]
-        # error covariance of the estimate A Y (A = g): A total Aᴴ − A T S_R − S_R Tᴴ Aᴴ + S_R
         gt_prior = g @ t @ prior
+        scale = np.maximum(np.real(np.diagonal(gt_prior, axis1=1, axis2=2)) / s_d[:, None],
+                           MIN_UNIT_GAIN)[:, :, None]
+        g, gt_prior = g / scale, gt_prior / scale
+        # error covariance of the estimate A Y (A = g): A total Aᴴ − A T S_R − S_R Tᴴ Aᴴ + S_R
         posterior = g @ total @ np.conj(np.swapaxes(g, 1, 2)) - gt_prior \
             - np.conj(np.swapaxes(gt_prior, 1, 2)) + prior
         return g, np.real(np.diagonal(posterior, axis1=1, axis2=2))
-
-    def _quasi_static(self, f: np.ndarray) -> np.ndarray:
-        """(C F(0) + E)(j2πf)²: the channels' acceleration if the vehicle followed the rails
-        quasi-statically (its suspension's static deflection shape)."""
-        if "qs" not in self._frf_cache:
-            static = np.real(rail_frf(*self.mats, np.array([0.0]), "displacement")[0])
-            self._frf_cache["qs"] = self.c @ static + self.e
-        return self._frf_cache["qs"][None] * (-(2 * np.pi * f) ** 2)[:, None, None]
 
     def _channel_frf(self, f: np.ndarray) -> np.ndarray:
         """C F(f) + E (j2πf)², the channels' acceleration per contact displacement.
