@@ -44,6 +44,8 @@ from railenv.vehicles.model import VehicleModel
 logger = logging.getLogger(__name__)
 
 METHODS = ("auto", "fft", "state_space")
+#: What ``Response.method`` may say: a method, or ``"nonlinear"`` (non-linear elements given).
+SOLVERS = ("fft", "state_space", "nonlinear")
 #: Pre-roll length in time constants 1/|Re λ| of the slowest-decaying mode, and its cap [s].
 PREROLL_TIME_CONSTANTS = 7.0
 MAX_PREROLL_S = 120.0
@@ -171,7 +173,8 @@ def required_profile_length_m(vehicle: VehicleModel, speed_mps: float, duration_
 
 def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndarray | Callable,
              duration_s: float, fs_hz: float, *, method: str = "auto",
-             rng: np.random.Generator | None = None, wrap_profile: bool = False) -> Response:
+             rng: np.random.Generator | None = None, wrap_profile: bool = False,
+             harmonics=None, nonlinear: tuple = ()) -> Response:
     """Run ``vehicle`` over ``profile`` and return responses at ``fs_hz``.
 
     Parameters
@@ -196,6 +199,13 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
         constant-speed run of exactly one profile period (duration = length/V) then has a
         leakage-free spectrum: its full-record periodogram is the theoretical one, as in the
         thesis's frequency-domain synthesis (eq. 2.67).
+    harmonics : railenv.track.harmonics.HarmonicExcitation or None
+        Speed-proportional inputs added to the rail profile under each contact (wheel
+        out-of-roundness, sleeper passing); None for none.
+    nonlinear : tuple of non-linear suspension elements
+        (:mod:`railenv.vehicles.nonlinear_elements`), each acting on one element of
+        ``vehicle``; when given the run is integrated in the time domain
+        (:mod:`railenv.nonlinear_solver`) and ``method`` must be ``"auto"``.
 
     Returns
     -------
@@ -208,14 +218,21 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
     if n_out < 16:
         raise RailenvValueError(f"duration_s × fs_hz = {n_out} samples; need at least 16")
     kin = _Kinematics.build(speed_mps, n_out, fs)
+    nonlinear = tuple(nonlinear)
+    if nonlinear and method != "auto":
+        raise RailenvValueError(
+            f"method={method!r} with non-linear elements: only 'auto' (the time-domain "
+            "non-linear solver) is allowed")
     if method == "auto":
-        method = "fft" if kin.constant else "state_space"
+        method = "nonlinear" if nonlinear else "fft" if kin.constant else "state_space"
     if method == "fft" and not kin.constant:
         raise RailenvValueError("method='fft' needs a constant speed; use 'state_space'")
     preroll = preroll_seconds(vehicle)
     n_pre, n_post = math.ceil(preroll * fs), math.ceil(POSTROLL_S * fs)
     v_max = float(kin.v_knots.max())
     input_top_hz = profile.n_band[1] * v_max
+    if harmonics is not None:
+        input_top_hz = max(input_top_hz, float(harmonics.top_frequency_hz(v_max)))
     if method == "fft":
         factor = max(2, math.ceil(2.5 * input_top_hz / fs))
         solver = _solve_fft
@@ -224,6 +241,12 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
         factor = max(2, math.ceil(max(SAMPLES_PER_INPUT_PERIOD * input_top_hz,
                                       SAMPLES_PER_MODE_PERIOD * f_mode) / fs))
         solver = _solve_state_space
+        if method == "nonlinear":
+            from railenv.nonlinear_solver import solve_nonlinear
+
+            def solver(vehicle, inputs, internal_fs, fs, factor):
+                return solve_nonlinear(vehicle, inputs, internal_fs, fs, factor, nonlinear,
+                                       constant_speed=kin.constant)
     n_total = _fast_length(n_pre + n_out + n_post, factor)
     offset_m = kin.v_knots[0] * n_pre / fs  # the trailing contact starts at the profile start
     needed = offset_m + kin.s_knots[-1] + v_max * (n_total - n_pre - n_out) / fs \
@@ -240,6 +263,8 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
     s, v, a = kin.evaluate(t_internal)
     inputs = profile.wheel_inputs(vehicle, s + offset_m, v, a, wrap=wrap_profile,
                                   displacement_only=method == "fft")  # FFT: ṙ, r̈ = jω, −ω²
+    if harmonics is not None:
+        inputs = harmonics.add_to(inputs, vehicle, s + offset_m, v, a)
     logger.info("simulate %s: %s at %.0f Hz internally, %.1f s pre-roll", vehicle.name, method,
                 internal_fs, n_pre / fs)
     outputs = solver(vehicle, inputs, internal_fs, fs, factor)
