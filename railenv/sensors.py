@@ -8,7 +8,8 @@ acceleration at their contact.
 Naming: axle boxes ``Z<axle><side>`` as in the thesis (side 1 = left, 2 = right; ``Z<axle>``
 on half-car models, which run on the track centre line); bogie frames ``bogie1_centre`` and
 ``bogie1_axle1_left`` (above that wheel); the car body ``body_<where>_<side>`` on a grid over the
-length (ends, above every axle and pivot, centre) and, for models with roll, the width.
+length (ends, above every axle and pivot, centre) and, for models with roll, the width;
+mounted equipment ``equipment1_centre`` (its own site class).
 """
 
 from __future__ import annotations
@@ -22,9 +23,11 @@ import numpy as np
 
 from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, file_error
 from railenv.vehicles.components import BodyPoint
+from railenv.vehicles.equipment import EQUIPMENT_PREFIX
 from railenv.vehicles.model import VehicleModel
 
-COST_CLASSES = ("axle_box", "bogie", "body")
+COST_CLASSES = ("axle_box", "bogie", "body", "equipment")
+
 AXES = ("vertical", "lateral")
 #: How far the car body's ends reach beyond the outer axles, by default [m].
 DEFAULT_BODY_OVERHANG_M = 2.0
@@ -44,7 +47,7 @@ class Site:
         Car-frame position [m] (x forward, y left).
     axis : str
         ``"vertical"``.
-    cost_class : {"axle_box", "bogie", "body"}
+    cost_class : {"axle_box", "bogie", "body", "equipment"}
     dof_row : ndarray, shape (n_dof,)
     rail_row : ndarray, shape (n_contacts,)
         a = dof_row · q̈ + rail_row · r̈ [m/s²].
@@ -195,7 +198,8 @@ def _build_catalogue(vehicle: VehicleModel, axes: tuple[str, ...],
                           rail))
     axle_of_x = {round(c.x_m, 9): c.axle for c in vehicle.contacts}
     wheel_bodies = set(wheels.values())
-    frames = [b for b in vehicle.bodies if b.name != "body" and b.name not in wheel_bodies]
+    frames = [b for b in vehicle.bodies if b.name != "body" and b.name not in wheel_bodies
+              and not b.name.startswith(EQUIPMENT_PREFIX)]
     for frame in frames:
         points = {(frame.x_m, frame.y_m)}
         for element in vehicle.elements:
@@ -215,6 +219,11 @@ def _build_catalogue(vehicle: VehicleModel, axes: tuple[str, ...],
                               vehicle.point_row(frame.name, x, y), zero_rail))
     if "body" in {b.name for b in vehicle.bodies}:
         sites.extend(_body_grid(vehicle, frames, has_roll, body_overhang_m, zero_rail))
+    for box in vehicle.bodies:
+        if box.name.startswith(EQUIPMENT_PREFIX):
+            sites.append(Site(f"{box.name}_centre", box.name, box.x_m, box.y_m, "vertical",
+                              "equipment", vehicle.point_row(box.name, box.x_m, box.y_m),
+                              zero_rail))
     return SiteCatalogue(vehicle, sites)
 
 
@@ -226,7 +235,9 @@ def _body_grid(vehicle, frames, has_roll, overhang, zero_rail) -> list[Site]:
         positions.setdefault(round(float(x), 9), f"axle{i + 1}")
     for frame in frames:
         positions.setdefault(round(frame.x_m, 9), f"pivot{frame.name.removeprefix('bogie')}")
-    spans = [abs(e.upper.y_m) for e in vehicle.elements if e.upper.body == "body"]
+    spans = [abs(e.upper.y_m) for e in vehicle.elements if e.upper.body == "body"
+             and not (isinstance(e.lower, BodyPoint)
+                      and e.lower.body.startswith(EQUIPMENT_PREFIX))]
     half_width = max(spans) if has_roll and spans and max(spans) > 0 else 0.0
     lateral = [(half_width, "left"), (0.0, "centre"), (-half_width, "right")] if half_width \
         else [(0.0, "")]

@@ -108,7 +108,7 @@ class ScoreConfig:
     bands: tuple = SCORED_BANDS
     tolerance: str = "repeatability"
     sensor_cost: dict = field(default_factory=lambda: {"axle_box": 0.01, "bogie": 0.005,
-                                                       "body": 0.005})
+                                                       "body": 0.005, "equipment": 0.005})
     defect_alert_limit_m: float = DEFAULT_ALERT_LIMIT_M
 
     def __post_init__(self) -> None:

@@ -2,7 +2,13 @@
 
 from railenv.vehicles.builder import VehicleBuilder, mirrored
 from railenv.vehicles.catalogue import DEFAULT_VEHICLE, VEHICLE_NAMES, resolve_vehicle
-from railenv.vehicles.components import BodyPoint, RailContact, RigidBody, SpringDamper
+from railenv.vehicles.components import (
+    BodyPoint,
+    ElasticMode,
+    RailContact,
+    RigidBody,
+    SpringDamper,
+)
 from railenv.vehicles.model import VehicleModel
 from railenv.vehicles.presets import (
     PRESETS,
@@ -20,6 +26,7 @@ __all__ = [
     "PRESETS",
     "VEHICLE_NAMES",
     "BodyPoint",
+    "ElasticMode",
     "FullCar17Parameters",
     "HalfCar6Parameters",
     "HalfCar10Parameters",

@@ -1,6 +1,7 @@
 """Assemble M, C, K, T1 and T2 of a vertical vehicle model from its parts.
 
-Each spring–damper between points with vertical displacements w_u = a·q and w_l = b·q (or the
+Each body contributes its generalised masses to the diagonal of M, and each elastic mode its
+own stiffness m_η ω² and damping 2ζ m_η ω to K and C. Each spring–damper between points with vertical displacements w_u = a·q and w_l = b·q (or the
 rail r_j) adds its energy ½k(w_u − w_l)² and dissipation ½c(ẇ_u − ẇ_l)²: with d = a − b,
 
     K += k d dᵀ,   C += c d dᵀ,
@@ -98,7 +99,7 @@ class VehicleBuilder:
             raise RailenvValueError(f"vehicle {self.name!r} has no bodies")
         if not self._contacts:
             raise RailenvValueError(f"vehicle {self.name!r} has no rail contacts")
-        dof_names = tuple(f"{b.name}.{d}" for b in self._bodies for d in b.dofs)
+        dof_names = tuple(f"{b.name}.{d}" for b in self._bodies for d in b.all_dofs)
         index = {name: i for i, name in enumerate(dof_names)}
         bodies = {b.name: b for b in self._bodies}
         n, n_c = len(dof_names), len(self._contacts)
@@ -129,6 +130,11 @@ class VehicleBuilder:
                 t1[:, j] += c * upper
             stiffness += k * np.outer(relative, relative)
             damping += c * np.outer(relative, relative)
+        for body in self._bodies:  # elastic modes: their own modal stiffness and damping
+            for mode in body.elastic_modes:
+                i = index[f"{body.name}.{mode.name}"]
+                stiffness[i, i] += mode.stiffness
+                damping[i, i] += mode.damping
         unconnected = [dof_names[i] for i in range(n)
                        if stiffness[i, i] == 0.0 and damping[i, i] == 0.0]
         if unconnected:
@@ -158,7 +164,8 @@ def mirrored(vehicle: VehicleModel) -> VehicleModel:
 
     builder = VehicleBuilder(f"{vehicle.name} (reversed)")
     for body in vehicle.bodies:
-        builder.add_body(replace(body, x_m=-body.x_m))
+        builder.add_body(replace(body, x_m=-body.x_m,
+                                 elastic_modes=tuple(m.mirrored() for m in body.elastic_modes)))
     for contact in vehicle.contacts:
         builder.add_contact(replace(contact, x_m=-contact.x_m))
     for element in vehicle.elements:

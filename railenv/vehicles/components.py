@@ -8,12 +8,16 @@ whose centre is at (x_c, y_c) moves vertically by
 
     w = z − (x − x_c) θ + (y − y_c) φ.
 
-Each body carries any subset of these DOFs (a wheel carries bounce only).
+Each body carries any subset of these DOFs (a wheel carries bounce only), and optionally
+elastic modes by modal superposition (:class:`ElasticMode`): each adds one DOF η, and the point
+moves by Σ φ_i(x, y) η_i more.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from railenv.errors import (
     RailenvValueError,
@@ -25,6 +29,8 @@ from railenv.errors import (
 
 #: Vertical-plane DOF kinds in the order they are numbered inside a body.
 DOF_KINDS = ("bounce", "pitch", "roll")
+#: Kinds of elastic mode: vertical bending (shape w(x)) and torsion (twist ψ(x), so w = y ψ).
+ELASTIC_KINDS = ("bending", "torsion")
 #: Which rail a contact runs on; half-car models run on the track centre line.
 RAILS = ("left", "right", "centre")
 
@@ -37,9 +43,108 @@ def _check_name(field: str, name: str) -> str:
     return name
 
 
+@dataclass(frozen=True, eq=False)
+class ElasticMode:
+    """One elastic mode of a body, a DOF of the model by modal superposition.
+
+    The mode's coordinate η moves the point (x, y) of the body vertically by φ(x) η for a
+    bending mode and by y ψ(x) η for a torsion mode (ψ the twist per unit η), with φ and ψ
+    interpolated linearly between the stations. The DOF has generalised mass m_η, stiffness
+    m_η ω² and damping 2 ζ m_η ω of its own; elements attached to the body couple it to the
+    rest of the vehicle through φ at their attachment points. The shapes are taken as
+    mass-orthogonal to the body's rigid motions (exact for the free–free modes of a body whose
+    rigid mass and inertias are those of the same distribution).
+
+    Parameters
+    ----------
+    name : str
+        DOF suffix, unique on the body (``"bending1"`` gives ``"body.bending1"``).
+    kind : {"bending", "torsion"}
+    frequency_hz : float
+        Free–free natural frequency f [Hz], > 0.
+    damping_ratio : float
+        Modal damping ζ, 0 <= ζ < 1.
+    modal_mass : float
+        m_η = ∫ μ φ² dx [kg] (bending) or ∫ ρJ ψ² dx [kg m²] (torsion) for the shape as given,
+        > 0.
+    x_m : array_like, shape (n_stations,)
+        Car-frame stations [m], strictly increasing, >= 2 of them; the body's points must lie
+        within them.
+    shape : array_like, shape (n_stations,)
+        φ [m/m] or ψ [rad per unit η] at the stations.
+    """
+
+    name: str
+    kind: str
+    frequency_hz: float
+    damping_ratio: float
+    modal_mass: float
+    x_m: np.ndarray
+    shape: np.ndarray
+
+    def __post_init__(self) -> None:
+        _check_name("ElasticMode.name", self.name)
+        if self.name in DOF_KINDS:
+            raise RailenvValueError(
+                f"ElasticMode.name={self.name!r} is a rigid DOF name; use e.g. 'bending1'")
+        check_choice(f"{self.name}.kind", self.kind, ELASTIC_KINDS)
+        check_positive(f"{self.name}.frequency_hz", self.frequency_hz)
+        check_nonnegative(f"{self.name}.damping_ratio", self.damping_ratio)
+        if self.damping_ratio >= 1.0:
+            raise RailenvValueError(
+                f"{self.name}.damping_ratio={self.damping_ratio!r} must be < 1 (underdamped)")
+        check_positive(f"{self.name}.modal_mass", self.modal_mass)
+        x = np.array(self.x_m, dtype=float)
+        shape = np.array(self.shape, dtype=float)
+        if x.ndim != 1 or x.size < 2 or shape.shape != x.shape:
+            raise RailenvValueError(
+                f"{self.name}: x_m and shape must be 1-D of one length >= 2, got shapes "
+                f"{x.shape} and {shape.shape}")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(shape))):
+            raise RailenvValueError(f"{self.name}: x_m and shape must be finite")
+        if np.any(np.diff(x) <= 0):
+            raise RailenvValueError(f"{self.name}.x_m must be strictly increasing")
+        for attr, value in (("x_m", x), ("shape", shape)):
+            value.setflags(write=False)
+            object.__setattr__(self, attr, value)
+
+    @property
+    def stiffness(self) -> float:
+        """m_η ω² [N/m, or N m/rad for torsion]."""
+        return self.modal_mass * (2 * np.pi * self.frequency_hz) ** 2
+
+    @property
+    def damping(self) -> float:
+        """2 ζ m_η ω [N s/m, or N m s/rad for torsion]."""
+        return 2 * self.damping_ratio * self.modal_mass * 2 * np.pi * self.frequency_hz
+
+    def gain(self, x_m: float, y_m: float = 0.0) -> float:
+        """Vertical displacement of point (x, y) per unit η: φ(x), or y ψ(x) for torsion."""
+        lo, hi = float(self.x_m[0]), float(self.x_m[-1])
+        span = hi - lo
+        if not (lo - 1e-9 * span <= x_m <= hi + 1e-9 * span):
+            raise RailenvValueError(
+                f"point x = {x_m} m is outside the stations {lo:.3f}..{hi:.3f} m of elastic "
+                f"mode {self.name!r}")
+        value = float(np.interp(x_m, self.x_m, self.shape))
+        return value * y_m if self.kind == "torsion" else value
+
+    def mirrored(self) -> ElasticMode:
+        """The same mode with x → −x (the vehicle running the other way)."""
+        return ElasticMode(self.name, self.kind, self.frequency_hz, self.damping_ratio,
+                           self.modal_mass, -self.x_m[::-1], self.shape[::-1])
+
+    def with_frequency(self, frequency_hz: float, damping_ratio: float | None = None
+                       ) -> ElasticMode:
+        """The same shape at another frequency (and damping)."""
+        zeta = self.damping_ratio if damping_ratio is None else damping_ratio
+        return ElasticMode(self.name, self.kind, frequency_hz, zeta, self.modal_mass,
+                           self.x_m, self.shape)
+
+
 @dataclass(frozen=True)
 class RigidBody:
-    """A rigid body of the vertical model.
+    """A body of the vertical model: rigid DOFs, and elastic modes if it is flexible.
 
     Parameters
     ----------
@@ -54,6 +159,9 @@ class RigidBody:
         centre; required (> 0) when the body has that DOF.
     x_m, y_m : float
         Position of the centre in the car frame [m].
+    elastic_modes : tuple of ElasticMode
+        Elastic modes by modal superposition (DOFs ``"<name>.<mode name>"`` after the rigid
+        ones); empty for a rigid body.
     """
 
     name: str
@@ -63,6 +171,7 @@ class RigidBody:
     roll_inertia_kgm2: float | None = None
     x_m: float = 0.0
     y_m: float = 0.0
+    elastic_modes: tuple = ()
 
     def __post_init__(self) -> None:
         _check_name("RigidBody.name", self.name)
@@ -85,22 +194,44 @@ class RigidBody:
                 check_positive(f"{self.name}.{attr}", value)
         check_finite(f"{self.name}.x_m", self.x_m)
         check_finite(f"{self.name}.y_m", self.y_m)
+        modes = tuple(self.elastic_modes)
+        for mode in modes:
+            if not isinstance(mode, ElasticMode):
+                raise RailenvValueError(
+                    f"{self.name}.elastic_modes entries must be ElasticMode, got "
+                    f"{type(mode).__name__}")
+        names = [m.name for m in modes]
+        if len(set(names)) != len(names):
+            raise RailenvValueError(f"{self.name}.elastic_modes repeats a name: {names}")
+        object.__setattr__(self, "elastic_modes", modes)
+
+    @property
+    def all_dofs(self) -> tuple[str, ...]:
+        """The rigid DOFs, then the elastic modes' names."""
+        return self.dofs + tuple(m.name for m in self.elastic_modes)
+
+    def _mode(self, name: str) -> ElasticMode:
+        return next(m for m in self.elastic_modes if m.name == name)
 
     def inertia(self, dof: str) -> float:
-        """Generalised mass of one DOF: kg for bounce, kg m² for pitch and roll."""
-        return {
-            "bounce": self.mass_kg,
-            "pitch": self.pitch_inertia_kgm2,
-            "roll": self.roll_inertia_kgm2,
-        }[dof]
+        """Generalised mass of one DOF: kg for bounce, kg m² for pitch and roll, the modal
+        mass for an elastic mode."""
+        rigid = {"bounce": self.mass_kg, "pitch": self.pitch_inertia_kgm2,
+                 "roll": self.roll_inertia_kgm2}
+        return rigid[dof] if dof in rigid else self._mode(dof).modal_mass
 
     def point_gains(self, x_m: float, y_m: float) -> dict[str, float]:
         """Vertical displacement of point (x, y) per unit of each DOF of this body.
 
-        ``w = Σ gains[d] · q_d``: 1 for bounce, −(x − x_c) for pitch, (y − y_c) for roll.
+        ``w = Σ gains[d] · q_d``: 1 for bounce, −(x − x_c) for pitch, (y − y_c) for roll, and
+        each elastic mode's shape at the point (:meth:`ElasticMode.gain`; y from the car's
+        centre line).
         """
         gains = {"bounce": 1.0, "pitch": -(x_m - self.x_m), "roll": y_m - self.y_m}
-        return {d: gains[d] for d in self.dofs}
+        out = {d: gains[d] for d in self.dofs}
+        for mode in self.elastic_modes:
+            out[mode.name] = mode.gain(x_m, y_m)
+        return out
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,12 @@ import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar
 
-from railenv.errors import check_known_names, check_nonnegative, check_positive
+from railenv.errors import (
+    RailenvValueError,
+    check_known_names,
+    check_nonnegative,
+    check_positive,
+)
 from railenv.vehicles.builder import VehicleBuilder
 from railenv.vehicles.components import BodyPoint, RailContact, RigidBody, SpringDamper
 from railenv.vehicles.model import VehicleModel
@@ -94,6 +99,10 @@ class HalfCar10Parameters(_Parameters):
     contact_damping_ns_per_m: float = 0.0  # c_h
     half_wheelbase_m: float = 1.25  # L1
     half_bogie_spacing_m: float = 7.00  # L2
+    # a flexible car body (not in the thesis): 0 keeps the body rigid
+    body_bending_hz: float = 0.0
+    body_second_bending_hz: float = 0.0
+    body_elastic_damping_ratio: float = 0.02
 
     SYMBOLS: ClassVar[dict[str, str]] = {
         **HalfCar6Parameters.SYMBOLS, "m_h": "wheel_mass_kg",
@@ -101,7 +110,9 @@ class HalfCar10Parameters(_Parameters):
     }
     NONNEGATIVE: ClassVar[tuple[str, ...]] = ("primary_damping_ns_per_m",
                                               "secondary_damping_ns_per_m",
-                                              "contact_damping_ns_per_m")
+                                              "contact_damping_ns_per_m", "body_bending_hz",
+                                              "body_second_bending_hz",
+                                              "body_elastic_damping_ratio")
 
 
 @dataclass(frozen=True)
@@ -126,12 +137,23 @@ class FullCar17Parameters(_Parameters):
     half_bogie_spacing_m: float = 9.00  # L2
     half_gauge_m: float = 0.7465  # B1: lateral arm of primary springs and contacts
     secondary_half_span_m: float = 1.00  # B2: lateral arm of secondary springs
+    # a flexible car body (not in the thesis): 0 keeps the body rigid
+    body_bending_hz: float = 0.0
+    body_second_bending_hz: float = 0.0
+    body_torsion_hz: float = 0.0
+    body_elastic_damping_ratio: float = 0.02
 
     SYMBOLS: ClassVar[dict[str, str]] = {
         **HalfCar10Parameters.SYMBOLS, "J_y2": "body_roll_inertia_kgm2",
         "J_y1": "bogie_roll_inertia_kgm2", "B1": "half_gauge_m", "B2": "secondary_half_span_m",
     }
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = HalfCar10Parameters.NONNEGATIVE
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = HalfCar10Parameters.NONNEGATIVE + (
+        "body_torsion_hz",)
+
+
+#: How far the car body reaches beyond the outer axles [m] (the sites' default overhang,
+#: :data:`railenv.sensors.DEFAULT_BODY_OVERHANG_M`).
+BODY_OVERHANG_M = 2.0
 
 
 def _axle_x(p: _Parameters) -> dict[int, float]:
@@ -143,10 +165,38 @@ def _bogie_x(p: _Parameters) -> dict[int, float]:
     return {1: p.half_bogie_spacing_m, 2: -p.half_bogie_spacing_m}
 
 
+def _body_modes(body: RigidBody, p: _Parameters) -> tuple:
+    """The preset's elastic car-body modes: a uniform free–free beam over the car's length
+    (outer axles plus the sites' overhang), at the frequencies the parameters ask for."""
+    first = getattr(p, "body_bending_hz", 0.0)
+    second = getattr(p, "body_second_bending_hz", 0.0)
+    torsion = getattr(p, "body_torsion_hz", 0.0)
+    if second and not first:
+        raise RailenvValueError("body_second_bending_hz needs body_bending_hz (the first)")
+    if second and second <= first:
+        raise RailenvValueError(f"body_second_bending_hz={second!r} must exceed "
+                                f"body_bending_hz={first!r}")
+    if not (first or torsion):
+        return ()
+    from railenv.vehicles.flexible import uniform_body_modes
+
+    length = 2 * (p.half_bogie_spacing_m + p.half_wheelbase_m + BODY_OVERHANG_M)
+    return uniform_body_modes(body, length, bending_hz=tuple(f for f in (first, second) if f),
+                              torsion_hz=torsion or None,
+                              damping_ratio=p.body_elastic_damping_ratio)
+
+
+def _car_body(p: _Parameters, dofs: tuple) -> RigidBody:
+    body = RigidBody("body", p.body_mass_kg, dofs, pitch_inertia_kgm2=p.body_pitch_inertia_kgm2,
+                     roll_inertia_kgm2=getattr(p, "body_roll_inertia_kgm2", None)
+                     if "roll" in dofs else None)
+    modes = _body_modes(body, p)
+    return dataclasses.replace(body, elastic_modes=modes) if modes else body
+
+
 def _half_car(builder: VehicleBuilder, p: HalfCar6Parameters | HalfCar10Parameters,
               wheels: bool) -> VehicleModel:
-    builder.add_body(RigidBody("body", p.body_mass_kg, ("bounce", "pitch"),
-                               pitch_inertia_kgm2=p.body_pitch_inertia_kgm2))
+    builder.add_body(_car_body(p, ("bounce", "pitch")))
     for bogie, xb in _bogie_x(p).items():
         builder.add_body(RigidBody(f"bogie{bogie}", p.bogie_mass_kg, ("bounce", "pitch"),
                                    pitch_inertia_kgm2=p.bogie_pitch_inertia_kgm2, x_m=xb))
@@ -195,7 +245,8 @@ def half_car_10dof(**overrides: float) -> VehicleModel:
     masses on contact springs k_h.
 
     DOFs in the order of Table 3.5: the six of :func:`half_car_6dof`, then wheel1..wheel4
-    bounce. T1 = 0.
+    bounce. T1 = 0. ``body_bending_hz`` (and ``body_second_bending_hz``) > 0 make the car
+    body flexible, as in :func:`full_car_17dof`.
 
     Notes
     -----
@@ -213,7 +264,11 @@ def full_car_17dof(**overrides: float) -> VehicleModel:
     DOFs in the order of Table 3.8: body (bounce, pitch, roll), bogie1 (...), bogie2 (...),
     then wheel1L, wheel2L, wheel1R, wheel2R, wheel3L, wheel4L, wheel3R, wheel4R; contacts in
     the same order (Appendix B). Primary springs and contacts at y = ±B1, secondary springs at
-    y = ±B2.
+    y = ±B2. ``body_bending_hz`` (and ``body_second_bending_hz``, ``body_torsion_hz``) > 0
+    make the car body flexible: elastic DOFs ``body.bending1``, ``body.bending2``,
+    ``body.torsion1`` after the body's rigid ones, the shapes of a uniform free–free beam over
+    the car's length (outer axles ± 2 m), modal damping ``body_elastic_damping_ratio``
+    (:mod:`railenv.vehicles.flexible`); e.g. ``full_car_17dof(body_bending_hz=9.0)``.
 
     Notes
     -----
@@ -229,9 +284,7 @@ def full_car_17dof(**overrides: float) -> VehicleModel:
     p = FullCar17Parameters.with_overrides(**overrides)
     builder = VehicleBuilder("full_car_17dof")
     b1, b2 = p.half_gauge_m, p.secondary_half_span_m
-    builder.add_body(RigidBody("body", p.body_mass_kg, ("bounce", "pitch", "roll"),
-                               pitch_inertia_kgm2=p.body_pitch_inertia_kgm2,
-                               roll_inertia_kgm2=p.body_roll_inertia_kgm2))
+    builder.add_body(_car_body(p, ("bounce", "pitch", "roll")))
     for bogie, xb in _bogie_x(p).items():
         builder.add_body(RigidBody(f"bogie{bogie}", p.bogie_mass_kg, ("bounce", "pitch", "roll"),
                                    pitch_inertia_kgm2=p.bogie_pitch_inertia_kgm2,
