@@ -171,3 +171,39 @@ def test_bad_flexible_bodies_and_equipment_are_refused_with_the_parameter_named(
         MountedEquipment("box", 1000.0, 0.0)
     with pytest.raises(RailenvValueError, match="5 %"):
         with_equipment(full_car_17dof(), MountedEquipment("equipment1", 39000.0, 0.0))
+
+
+def test_a_vehicle_file_carries_elastic_modes_and_equipment(tmp_path):
+    from railenv.vehicles import example_path, load
+
+    text = example_path("half_car_10dof").read_text()
+    marker = 'pitch_inertia_kgm2 = 0.67e6'
+    head, tail = text.split(marker, 1)
+    path = tmp_path / "flexible.toml"
+    path.write_text(head + marker + '''
+
+[[bodies.elastic_modes]]
+name = "bending1"
+kind = "bending"
+frequency_hz = 9.0
+damping_ratio = 0.02
+uniform_beam_length_m = 20.5
+''' + tail + '''
+
+[[equipment]]
+name = "equipment1"
+mass_kg = 3000.0
+x_m = 2.0
+mount_frequency_hz = 8.0
+''')
+    vehicle = load(path)
+    assert "body.bending1" in vehicle.dof_names and "equipment1.bounce" in vehicle.dof_names
+    preset = half_car_10dof(body_bending_hz=9.0)
+    # a uniform free-free beam of the body mass the file gives: m/4
+    assert vehicle.body("body").elastic_modes[0].modal_mass == pytest.approx(
+        preset.body("body").mass_kg / 4, rel=1e-4)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(head + marker + '\n\n[[bodies.elastic_modes]]\nname = "bending1"\n'
+                   'kind = "bending"\nfrequency_hz = 9.0\nmodal_mass = 1e4\n' + tail)
+    with pytest.raises(RailenvValueError, match="x_m and shape"):
+        load(bad)

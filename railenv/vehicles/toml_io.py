@@ -11,6 +11,14 @@ Format (all lengths in m, masses in kg, inertias in kg m², stiffness in N/m, da
     pitch_inertia_kgm2 = 0.67e6
     x_m = 0.0                  # centre, car frame: x forward, y left
 
+    [[bodies.elastic_modes]]   # optional: an elastic mode of the body above (a DOF)
+    name = "bending1"
+    kind = "bending"           # or "torsion" (needs a roll DOF)
+    frequency_hz = 9.0
+    damping_ratio = 0.02
+    uniform_beam_length_m = 24.5   # a uniform free-free beam of the body's mass, or give
+                                   # modal_mass, x_m = [...] and shape = [...] instead
+
     [[contacts]]
     name = "contact1"
     x_m = 8.25
@@ -31,20 +39,41 @@ Format (all lengths in m, masses in kg, inertias in kg m², stiffness in N/m, da
     lower = { body = "wheel1", x_m = 8.25 }   # or lower = "contact1" (acts on the rail)
     stiffness_n_per_m = 5.56e6
     damping_ns_per_m = 1.8e4
+
+    [[equipment]]              # optional: a box on four mounts under a body
+    name = "equipment1"        # must start with "equipment"
+    mass_kg = 3000.0
+    x_m = 2.0
+    mount_frequency_hz = 9.0
+    mount_damping_ratio = 0.1  # also y_m, length_m, width_m, body
 """
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 from railenv.errors import RailenvValueError, check_known_names, file_error
 from railenv.vehicles.builder import VehicleBuilder
-from railenv.vehicles.components import BodyPoint, RailContact, RigidBody, SpringDamper
+from railenv.vehicles.components import (
+    BodyPoint,
+    ElasticMode,
+    RailContact,
+    RigidBody,
+    SpringDamper,
+)
+from railenv.vehicles.equipment import MountedEquipment, with_equipment
+from railenv.vehicles.flexible import DEFAULT_ELASTIC_DAMPING_RATIO, uniform_body_modes
 from railenv.vehicles.model import VehicleModel
 
-_TOP_KEYS = ("name", "bodies", "contacts", "wheels", "elements")
-_BODY_KEYS = ("name", "mass_kg", "dofs", "pitch_inertia_kgm2", "roll_inertia_kgm2", "x_m", "y_m")
+_TOP_KEYS = ("name", "bodies", "contacts", "wheels", "elements", "equipment")
+_BODY_KEYS = ("name", "mass_kg", "dofs", "pitch_inertia_kgm2", "roll_inertia_kgm2", "x_m", "y_m",
+              "elastic_modes")
+_MODE_KEYS = ("name", "kind", "frequency_hz", "damping_ratio", "modal_mass", "x_m", "shape",
+              "uniform_beam_length_m")
+_EQUIPMENT_KEYS = ("name", "mass_kg", "x_m", "y_m", "length_m", "width_m", "mount_frequency_hz",
+                   "mount_damping_ratio", "body")
 _CONTACT_KEYS = ("name", "x_m", "y_m", "rail", "axle")
 _WHEEL_KEYS = ("name", "contact", "mass_kg", "contact_stiffness_n_per_m",
                "contact_damping_ns_per_m")
@@ -73,7 +102,13 @@ def from_dict(spec: dict, *, source: str = "<dict>") -> VehicleModel:
     builder = VehicleBuilder(spec.get("name", Path(source).stem))
     for i, entry in enumerate(spec["bodies"]):
         table = _table(f"{source}: bodies[{i}]", entry, _BODY_KEYS, ("name", "mass_kg", "dofs"))
-        builder.add_body(RigidBody(**{**table, "dofs": tuple(table["dofs"])}))
+        modes = table.pop("elastic_modes", [])
+        body = RigidBody(**{**table, "dofs": tuple(table["dofs"])})
+        if modes:
+            body = replace(body, elastic_modes=tuple(
+                _elastic_mode(f"{source}: bodies[{i}].elastic_modes[{j}]", mode, body)
+                for j, mode in enumerate(modes)))
+        builder.add_body(body)
     contacts = {}
     for i, entry in enumerate(spec["contacts"]):
         table = _table(f"{source}: contacts[{i}]", entry, _CONTACT_KEYS, _CONTACT_KEYS)
@@ -94,7 +129,34 @@ def from_dict(spec: dict, *, source: str = "<dict>") -> VehicleModel:
         builder.add_element(SpringDamper(table["name"], _point(f"{where}.upper", table["upper"]),
                                          lower, table["stiffness_n_per_m"],
                                          table.get("damping_ns_per_m", 0.0)))
-    return builder.build()
+    vehicle = builder.build()
+    boxes = [MountedEquipment(**_table(f"{source}: equipment[{i}]", entry, _EQUIPMENT_KEYS,
+                                       ("name", "mass_kg", "x_m")))
+             for i, entry in enumerate(spec.get("equipment", []))]
+    return with_equipment(vehicle, boxes) if boxes else vehicle
+
+
+def _elastic_mode(where: str, entry: object, body: RigidBody) -> ElasticMode:
+    """An elastic mode from its table: explicit shape, or a uniform free-free beam."""
+    table = _table(where, entry, _MODE_KEYS, ("name", "kind", "frequency_hz"))
+    explicit = [k for k in ("modal_mass", "x_m", "shape") if k in table]
+    zeta = table.get("damping_ratio", DEFAULT_ELASTIC_DAMPING_RATIO)
+    if "uniform_beam_length_m" in table:
+        if explicit:
+            raise RailenvValueError(f"{where}: give uniform_beam_length_m or {explicit}, "
+                                    "not both")
+        if table["kind"] == "torsion":
+            found = uniform_body_modes(body, table["uniform_beam_length_m"],
+                                       torsion_hz=table["frequency_hz"], damping_ratio=zeta)
+        else:
+            found = uniform_body_modes(body, table["uniform_beam_length_m"],
+                                       bending_hz=(table["frequency_hz"],), damping_ratio=zeta)
+        return replace(found[0], name=table["name"])
+    if len(explicit) != 3:
+        raise RailenvValueError(f"{where}: give uniform_beam_length_m, or all of modal_mass, "
+                                f"x_m and shape (got {explicit})")
+    return ElasticMode(table["name"], table["kind"], table["frequency_hz"], zeta,
+                       table["modal_mass"], table["x_m"], table["shape"])
 
 
 def load(path: str | Path) -> VehicleModel:
