@@ -9,7 +9,7 @@ from railenv.errors import RailenvValueError
 from railenv.simulation import simulate
 from railenv.track.harmonics import HarmonicExcitation, SleeperPassing, WheelOutOfRoundness
 from railenv.track.profile import Profile
-from railenv.vehicles import BodyPoint, RailContact, RigidBody, VehicleBuilder, full_car_17dof
+from railenv.vehicles import RailContact, VehicleBuilder, full_car_17dof
 
 
 def _flat_profile(length_m: float) -> Profile:

@@ -1,8 +1,9 @@
 """Assemble M, C, K, T1 and T2 of a vertical vehicle model from its parts.
 
 Each body contributes its generalised masses to the diagonal of M, and each elastic mode its
-own stiffness m_η ω² and damping 2ζ m_η ω to K and C. Each spring–damper between points with vertical displacements w_u = a·q and w_l = b·q (or the
-rail r_j) adds its energy ½k(w_u − w_l)² and dissipation ½c(ẇ_u − ẇ_l)²: with d = a − b,
+own stiffness m_η ω² and damping 2ζ m_η ω to K and C. Each spring–damper between points with
+vertical displacements w_u = a·q and w_l = b·q (or the rail r_j) adds its energy
+½k(w_u − w_l)² and dissipation ½c(ẇ_u − ẇ_l)²: with d = a − b,
 
     K += k d dᵀ,   C += c d dᵀ,
 

@@ -147,8 +147,8 @@ class FullCar17Parameters(_Parameters):
         **HalfCar10Parameters.SYMBOLS, "J_y2": "body_roll_inertia_kgm2",
         "J_y1": "bogie_roll_inertia_kgm2", "B1": "half_gauge_m", "B2": "secondary_half_span_m",
     }
-    NONNEGATIVE: ClassVar[tuple[str, ...]] = HalfCar10Parameters.NONNEGATIVE + (
-        "body_torsion_hz",)
+    NONNEGATIVE: ClassVar[tuple[str, ...]] = (*HalfCar10Parameters.NONNEGATIVE,
+                                              "body_torsion_hz")
 
 
 #: How far the car body reaches beyond the outer axles [m] (the sites' default overhang,
