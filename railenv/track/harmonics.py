@@ -62,16 +62,33 @@ def _harmonic_terms(name: str, orders, amplitudes_m, phases_rad):
     return orders, amplitudes, phases
 
 
-def _series(wavenumbers: np.ndarray, amplitudes: np.ndarray, phases: np.ndarray,
-            x: np.ndarray, speed: np.ndarray | None, accel: np.ndarray | None):
-    """Σ a cos(κ x + φ) and its time derivatives along x(t) with ẋ = V, ẍ = dV/dt."""
-    angle = x[..., None] * wavenumbers + phases
-    cos, sin = np.cos(angle), np.sin(angle)
-    r = cos @ amplitudes
+def _series(base_wavenumber: float, orders, amplitudes, phases, x: np.ndarray,
+            speed: np.ndarray | None, accel: np.ndarray | None):
+    """Σ_k a_k cos(k κ₀ x + φ_k) and its time derivatives along x(t) (ẋ = V, ẍ = dV/dt).
+
+    The harmonics are powers of one phasor, e^{i k κ₀ x} = (e^{i κ₀ x})^k, built by repeated
+    multiplication: one complex exponential per sample instead of one cosine and sine per
+    order.
+    """
+    phasor = np.exp(1j * base_wavenumber * x)
+    power = np.ones_like(phasor)
+    r = np.zeros(x.shape)
+    slope = np.zeros(x.shape) if speed is not None else None
+    curvature = np.zeros(x.shape) if speed is not None else None
+    wanted = dict(zip(orders, zip(amplitudes, phases, strict=True), strict=True))
+    for k in range(1, max(orders) + 1):
+        power = power * phasor
+        if k not in wanted:
+            continue
+        a, phi = wanted[k]
+        term = (a * np.exp(1j * phi)) * power  # a e^{i(kκ₀x + φ)}
+        r += term.real
+        if speed is not None:
+            kappa = k * base_wavenumber
+            slope -= kappa * term.imag
+            curvature -= kappa**2 * term.real
     if speed is None:
         return r, None, None
-    slope = -(sin @ (amplitudes * wavenumbers))
-    curvature = -(cos @ (amplitudes * wavenumbers**2))
     return r, slope * speed, curvature * speed**2 + slope * accel
 
 
@@ -116,8 +133,8 @@ class WheelOutOfRoundness:
         s = as_finite_array("s_m", s_m)
         speed = None if speed_mps is None else np.broadcast_to(speed_mps, s.shape)
         accel = np.broadcast_to(acceleration_mps2, s.shape)
-        return _series(2 * np.pi / self.wavelengths_m, np.array(self.amplitudes_m),
-                       np.array(self.phases_rad), s, speed, accel)
+        return _series(2 * np.pi / self.circumference_m, self.orders, self.amplitudes_m,
+                       self.phases_rad, s, speed, accel)
 
 
 @dataclass(frozen=True)
@@ -172,8 +189,8 @@ class SleeperPassing:
         x = as_finite_array("x_m", x_m)
         speed = None if speed_mps is None else np.broadcast_to(speed_mps, x.shape)
         accel = np.broadcast_to(acceleration_mps2, x.shape)
-        return _series(2 * np.pi / self.wavelengths_m, np.array(self.amplitudes_m),
-                       np.array(self.phases_rad), x, speed, accel)
+        return _series(2 * np.pi / self.pitch_m, range(1, len(self.amplitudes_m) + 1),
+                       self.amplitudes_m, self.phases_rad, x, speed, accel)
 
 
 @dataclass(frozen=True)
@@ -188,6 +205,42 @@ class HarmonicLine:
     def frequency_hz(self, speed_mps: float) -> float:
         """V / λ [Hz]."""
         return float(speed_mps) / self.wavelength_m
+
+
+def _grouped_series(terms, s, speed, accel):
+    """(column, (r, ṙ, r̈)) for each term (column, (amplitudes, phases, κ₀)), all series in s;
+    terms with the same κ₀ share their phasors (amplitudes and phases per order: a tuple for
+    orders 1, 2, … or a dict order -> value)."""
+    groups: dict = {}
+    for column, (amplitudes, phases, kappa) in terms:
+        if not isinstance(amplitudes, dict):
+            amplitudes = dict(enumerate(amplitudes, start=1))
+            phases = dict(enumerate(phases, start=1))
+        groups.setdefault(kappa, []).append((column, amplitudes, phases))
+    out = []
+    for kappa, members in groups.items():
+        top = max(max(a) for _, a, _ in members)
+        # complex amplitudes A[k, m] = a e^{iφ} of order k for member m
+        coefficients = np.zeros((top, len(members)), dtype=complex)
+        for m, (_, amplitudes, phases) in enumerate(members):
+            for k, a in amplitudes.items():
+                coefficients[k - 1, m] = a * np.exp(1j * phases[k])
+        orders = np.arange(1, top + 1)
+        phasor = np.exp(1j * kappa * s)
+        powers = np.empty((top, s.size), dtype=complex)  # rows e^{i k κ₀ s}, contiguous
+        powers[0] = phasor
+        for k in range(1, top):
+            np.multiply(powers[k - 1], phasor, out=powers[k])
+        r = (coefficients.T @ powers).real
+        if speed is None:
+            rates = [(None, None)] * len(members)
+        else:
+            slope = -(((orders * kappa)[:, None] * coefficients).T @ powers).imag
+            curvature = -((((orders * kappa) ** 2)[:, None] * coefficients).T @ powers).real
+            rates = [(slope[m] * speed, curvature[m] * speed**2 + slope[m] * accel)
+                     for m in range(len(members))]
+        out += [(column, (r[m], *rates[m])) for m, (column, _, _) in enumerate(members)]
+    return out
 
 
 @dataclass(frozen=True)
@@ -254,12 +307,24 @@ class HarmonicExcitation:
         rdd = np.array(inputs.acceleration_mps2, copy=True) if with_rates else None
         terms = []
         if self.sleepers is not None:
-            position = inputs.position_m
-            terms.append((slice(None), self.sleepers.profile(
-                position, None if v is None else v[:, None], a[:, None])))
+            # contact j sits at s + o_j on the track (railenv.track.profile.WheelInputs), so
+            # its series is the one at s with phases φ_h + h κ₀ o_j: one set of phasors serves
+            # every contact
+            lags = np.array([c.x_m for c in vehicle.contacts])
+            lags = lags.max() - lags
+            offsets = lags.max() - lags
+            sleepers = self.sleepers
+            kappa = 2 * np.pi / sleepers.pitch_m
+            for j, offset in enumerate(offsets):
+                phases = tuple(p + (h + 1) * kappa * offset
+                               for h, p in enumerate(sleepers.phases_rad))
+                terms.append((j, (sleepers.amplitudes_m, phases, kappa)))
         for wheel in self.wheels:
-            terms.append((names.index(wheel.contact), wheel.profile(s_m, v, a)))
-        for column, (dr, drd, drdd) in terms:
+            terms.append((names.index(wheel.contact),
+                          (dict(zip(wheel.orders, wheel.amplitudes_m, strict=True)),
+                           dict(zip(wheel.orders, wheel.phases_rad, strict=True)),
+                           2 * np.pi / wheel.circumference_m)))
+        for column, (dr, drd, drdd) in _grouped_series(terms, s_m, v, a):
             r[:, column] += dr
             if with_rates:
                 rd[:, column] += drd
