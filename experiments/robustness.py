@@ -8,8 +8,13 @@ Truths (on top of the default scenario; every other field from it):
 * ``element/<family>`` — every mass, inertia, spring and damper scattered by its own 10 %,
   one track family each (Sussman, ISO 8608, FRA, German): outside the model update's
   parameter groups and the Sussman input shape;
+* ``rigid`` — the default scenario with a rigid, linear vehicle (no model-form physics);
+* ``flexible-body``, ``equipment``, ``harmonics``, ``nonlinear`` — the rigid default plus one
+  model-form truth each (:mod:`railenv.evaluation.model_form`): car-body bending and torsion;
+  an underfloor box on mounts in every scenario; out-of-round wheels and sleeper passing;
+  blow-off secondary dampers with friction and bump stops;
 * ``env-default`` — the default scenario itself (element scatter 15 %, a 5 cm centre-of-mass
-  offset, mixed families, 5 % dropout and spike faults per site).
+  offset, all the model-form physics, mixed families, 5 % dropout and spike faults per site).
 
 The estimators see none of it; only the score does. Fields given as ``scenario_fields`` lie
 under every truth (record length, speed, sampling rate, ...); the fields a truth defines
@@ -34,21 +39,37 @@ from railenv.evaluation.configs import processing_config, score_config
 from railenv.evaluation.track_families import TRACK_FAMILIES
 from railenv.vehicles import DEFAULT_VEHICLE
 
+#: Model-form fields that switch everything off but one kind of physics.
+_ONLY = {"flexible-body": {"equipment_probability": 0.0},
+         "equipment": {"flexible_body": False, "equipment_probability": 1.0},
+         "harmonics": {"flexible_body": False, "equipment_probability": 0.0},
+         "nonlinear": {"flexible_body": False, "equipment_probability": 0.0}}
+_NO_HARMONICS = {"oor_order_probability": 0.0, "sleeper_amplitude_m": 0.0}
+_LINEAR = {"nonlinear_dampers": False}
 #: ScenarioConfig fields of each truth (over the default scenario).
 TRUTHS = {
     "in-class": {"parameterisation": "group", "parameter_scatter": 0.15,
                  "body_com_offset_m": 0.0, "profile_family": "sussman",
-                 "fault_probabilities": {}},
+                 "fault_probabilities": {}, "model_form": None},
     **{f"element/{family}": {"parameterisation": "element", "parameter_scatter": 0.10,
                              "body_com_offset_m": 0.0, "profile_family": family,
-                             "fault_probabilities": {}}
+                             "fault_probabilities": {}, "model_form": None}
        for family in TRACK_FAMILIES},
+    "rigid": {"model_form": None},
+    "flexible-body": {"model_form": {**_ONLY["flexible-body"], **_NO_HARMONICS, **_LINEAR}},
+    "equipment": {"model_form": {**_ONLY["equipment"], **_NO_HARMONICS, **_LINEAR}},
+    "harmonics": {"model_form": {**_ONLY["harmonics"], **_LINEAR}},
+    "nonlinear": {"model_form": {**_ONLY["nonlinear"], **_NO_HARMONICS}},
     "env-default": {},
 }
-#: Per-seed columns summarised (the score terms and the raw modal errors).
+#: Per-seed columns summarised (the score terms and the raw modal errors, over every target
+#: and per group of targets: the modes the estimators model and the unmodelled ones).
 COLUMNS = ("score", "modal_identified_fraction", "identified_below_10hz", "mac_paired",
            "frequency_error", "damping_error", "modal_frequency", "modal_damping",
-           "track_bands_within_tolerance", "track_class_correct", "n_unobserved")
+           "modal_mac", "track_bands_within_tolerance", "track_class_correct", "n_unobserved",
+           "rigid_identified_fraction", "rigid_frequency_error", "rigid_damping_error",
+           "rigid_mac_paired", "unmodelled_targets", "unmodelled_identified_fraction",
+           "unmodelled_frequency_error")
 
 
 @dataclass(frozen=True, eq=False)

@@ -61,6 +61,8 @@ def config_fields(config) -> dict:
 
 
 def _plain(value):
+    if hasattr(value, "to_dict") and callable(value.to_dict):  # e.g. ModelFormConfig
+        return _plain(value.to_dict())
     if isinstance(value, dict):
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, tuple | list):

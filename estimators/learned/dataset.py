@@ -12,7 +12,7 @@ imports the environments. The arrays (first axis: samples, in seed order):
 * ``psd`` — log10 of the true profile PSD (mean of the rails, Welch on 0.25 m) on the grid
   [m²/(cycle/m)] (n, n_bins);
 * ``class_index`` — index of the track class in the spec's classes (n,);
-* ``modal_hz`` — the true vehicle's modal frequencies below 30 Hz (n, n_modes);
+* ``modal_hz`` — the true vehicle's modal frequencies below 30 Hz, NaN-padded (n, 24);
 * ``speed_mps`` — the run's mean measured speed [m/s] (n,).
 
 :func:`save` writes ``data.npz`` and ``manifest.json`` (the spec, SHA-256 of every array,

@@ -33,8 +33,10 @@ from railenv.standards.en13848 import RECORDING_STEP_M
 
 #: Largest Welch segment of the true profile PSD [samples of RECORDING_STEP_M].
 TRUE_PSD_NPERSEG = 4096
-#: Target modes of ``modal_hz``: the true vehicle's modes below this [Hz].
+#: Target modes of ``modal_hz``: the true vehicle's modes below this [Hz], ascending, padded
+#: with NaN to :data:`MODAL_SLOTS` (a flexible body or equipment adds modes to some scenarios).
 MODAL_MAX_HZ = 30.0
+MODAL_SLOTS = 24
 
 
 def spec_scenario(spec: DatasetSpec) -> ScenarioConfig:
@@ -59,6 +61,12 @@ def true_profile_psd(scenario: Scenario, n_grid: np.ndarray) -> np.ndarray:
     return np.mean(psds, axis=0)
 
 
+def _padded(values: np.ndarray, size: int) -> np.ndarray:
+    out = np.full(size, np.nan)
+    out[:min(size, values.size)] = values[:size]
+    return out
+
+
 def sample(config: ScenarioConfig, sites: tuple, seed: int, n_grid: np.ndarray) -> dict:
     """Features and truth of scenario ``seed`` measured with ``sites``."""
     scenario = realise(config, seed)
@@ -71,7 +79,7 @@ def sample(config: ScenarioConfig, sites: tuple, seed: int, n_grid: np.ndarray) 
                               for rail in scenario.rails for band in BANDS]),
         "psd": true_profile_psd(scenario, n_grid),
         "class_index": config.class_labels.index(scenario.class_label),
-        "modal_hz": np.sort(modes[modes < MODAL_MAX_HZ]),
+        "modal_hz": _padded(np.sort(modes[modes < MODAL_MAX_HZ]), MODAL_SLOTS),
         "speed_mps": speed,
     }
 

@@ -52,7 +52,11 @@ class Evaluation:
     diagnostics : dict str -> float
         Raw modal errors behind the capped score terms (:func:`modal_diagnostics`): mean
         |Δf|/f, |Δζ|/ζ and MAC over the paired target modes, the paired fraction of the
-        target modes below 10 Hz, and the number of modes the estimate reports unobserved.
+        target modes below 10 Hz, and the number of modes the estimate reports unobserved;
+        then the same per group of targets (:func:`group_diagnostics`): ``rigid_*`` for the
+        modes of the vehicle the estimators model, ``unmodelled_*`` for those mostly in DOFs
+        the nominal model does not have (car-body bending and torsion, mounted equipment;
+        :func:`unmodelled_modes`).
     profile_tables : dict
         For a profile estimate: ``"sections"``, ``"alarms"`` and ``"defects"`` DataFrames
         (:func:`railenv.evaluation.profile_scores.profile_scores`); empty otherwise.
@@ -139,10 +143,47 @@ def score_identification(result: Identification, recording: Recording, layout,
                    **{f"track_{k}": v for k, v in track_terms.items()},
                    "modal": modal_part, "track": track_part, "sensor_cost": cost,
                    "score": total}
+    diagnostics = modal_diagnostics(pairing.pairs, pairing.mac, f_ref, z_ref, modal)
+    unmodelled = unmodelled_modes(truth.vehicle, truth.modes.mode_shapes[:, target],
+                                  scenario.nominal.dof_names)
+    for group, mask in (("rigid", ~unmodelled), ("unmodelled", unmodelled)):
+        diagnostics.update(group_diagnostics(group, mask, pairing.pairs, pairing.mac, f_ref,
+                                             z_ref, modal))
     return Evaluation(total, score_terms, pairing.pairs, pairing.mac, f_ref, z_ref, track_table,
-                      result, dict(result.messages), scenario.seed,
-                      modal_diagnostics(pairing.pairs, pairing.mac, f_ref, z_ref, modal),
+                      result, dict(result.messages), scenario.seed, diagnostics,
                       profile_tables)
+
+
+#: A target mode is unmodelled when more than this share of its kinetic energy is in DOFs the
+#: nominal model does not have (elastic modes, mounted equipment).
+UNMODELLED_ENERGY_SHARE = 0.5
+
+
+def unmodelled_modes(vehicle, mode_shapes: np.ndarray, nominal_dofs) -> np.ndarray:
+    """Which modes (columns of ``mode_shapes``, DOFs of ``vehicle``) are unmodelled: their
+    kinetic-energy share Σ M_ii |ψ_i|² over the DOFs not in ``nominal_dofs`` exceeds
+    :data:`UNMODELLED_ENERGY_SHARE`. Shape (n_modes,), bool."""
+    outside = np.array([name not in set(nominal_dofs) for name in vehicle.dof_names])
+    if not outside.any() or mode_shapes.shape[1] == 0:
+        return np.zeros(mode_shapes.shape[1], dtype=bool)
+    energy = np.diag(vehicle.M)[:, None] * np.abs(mode_shapes) ** 2
+    return energy[outside].sum(axis=0) / energy.sum(axis=0) > UNMODELLED_ENERGY_SHARE
+
+
+def group_diagnostics(group: str, mask: np.ndarray, pairs, mac_matrix, f_ref, z_ref,
+                      modal) -> dict:
+    """The identified fraction and mean |Δf|/f, |Δζ|/ζ and MAC over the paired target modes of
+    one group (``mask`` over the targets); NaN where the group has no target or no pair."""
+    n = int(np.sum(mask))
+    inside = [(r, e) for r, e in pairs if mask[r]]
+    f_err = [abs(modal.frequencies_hz[e] - f_ref[r]) / f_ref[r] for r, e in inside]
+    z_err = [abs(modal.damping_ratios[e] - z_ref[r]) / z_ref[r] for r, e in inside]
+    macs = [mac_matrix[r, e] for r, e in inside]
+    return {f"{group}_targets": n,
+            f"{group}_identified_fraction": len(inside) / n if n else np.nan,
+            f"{group}_frequency_error": float(np.mean(f_err)) if f_err else np.nan,
+            f"{group}_damping_error": float(np.mean(z_err)) if z_err else np.nan,
+            f"{group}_mac_paired": float(np.mean(macs)) if macs else np.nan}
 
 
 #: The band of the out-of-class targets' identified fraction [Hz].

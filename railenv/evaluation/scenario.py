@@ -8,15 +8,16 @@ an environment that returns to a seed, or a search that scores many layouts on t
 simulates each scenario once.
 
 Randomness: one ``numpy.random.Generator`` per scenario, seeded by the scenario seed, drawn in a
-fixed order (vehicle scatter, speed, class, SNR, faults, profile); the measurement noise of an
-evaluation comes from a second stream (:func:`measurement_rng`). Same seed, same scenario, bit
-for bit.
+fixed order (vehicle scatter, speed, class, SNR, faults, profile); the model-form physics
+(:mod:`railenv.evaluation.model_form`) from a stream of its own, so the same seed gives the same
+track, speed, noise and faults with and without it; the measurement noise of an evaluation
+comes from a third stream (:func:`measurement_rng`). Same seed, same scenario, bit for bit.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,9 @@ from railenv.errors import (
     check_in_range,
 )
 from railenv.evaluation import track_families
+from railenv.evaluation.model_form import ModelFormConfig, ModelFormTruth, draw_model_form
 from railenv.faults import ClippingFault, DropoutFault, GainFault, OffsetFault, SpikeFault
+from railenv.nonlinear_solver import equivalent_linear_vehicle
 from railenv.sensors import COST_CLASSES, candidate_sites
 from railenv.simulation import Response, required_profile_length_m, simulate
 from railenv.standards.en13848 import RECORDING_STEP_M, band_filter
@@ -82,10 +85,12 @@ class ScenarioConfig:
     :func:`railenv.evaluation.evaluate` and the command line: truths outside every estimator's
     model (each mass, inertia, spring and damper of the true vehicle scattered by its own 15 %,
     so front and rear bogies and left and right suspensions differ; the car body's centre of
-    mass 5 cm off; a track family drawn per scenario among Sussman, ISO 8608, FRA and German),
-    20–30 m/s, 300 s at 200 Hz, SNR 10–30 dB, and per site a 5 % chance each of a dropout and
-    of spikes. Give fields to change them (``ScenarioConfig(parameter_scatter=0.0,
-    profile_family="sussman")`` is the estimators' own model class).
+    mass 5 cm off; a flexible car body, underfloor equipment on mounts, out-of-round wheels,
+    sleeper passing and non-linear secondary dampers (``model_form``); a track family drawn
+    per scenario among Sussman, ISO 8608, FRA and German), 20–30 m/s, 300 s at 200 Hz, SNR
+    10–30 dB, and per site a 5 % chance each of a dropout and of spikes. Give fields to change
+    them (``ScenarioConfig(parameter_scatter=0.0, profile_family="sussman", model_form=None)``
+    is the estimators' own model class).
 
     Parameters
     ----------
@@ -138,6 +143,12 @@ class ScenarioConfig:
         Isolated defects (:mod:`railenv.track.defects`: cosine dips on both rails, dipped
         welds on one, 2–15 mm deep, 1–20 m long) added to the random profile, per km, 0–20;
         their positions and depths are kept in :attr:`Scenario.defects` for scoring only.
+    model_form : ModelFormConfig, dict or None
+        The physics of the true vehicle that no estimator models
+        (:mod:`railenv.evaluation.model_form`): by default a flexible car body (first bending
+        7–12 Hz), underfloor equipment on mounts with probability 0.5, out-of-round wheels,
+        sleeper passing and non-linear secondary dampers. A dict gives fields over the
+        default; ``None`` or :meth:`ModelFormConfig.rigid` is a rigid linear vehicle.
     """
 
     vehicle: object = DEFAULT_VEHICLE
@@ -157,6 +168,7 @@ class ScenarioConfig:
         default_factory=lambda: {k: dict(v) for k, v in DEFAULT_FAULT_PROBABILITIES.items()})
     noise_density: float | None = None
     isolated_defects_per_km: float = 0.0
+    model_form: object = field(default_factory=ModelFormConfig)
 
     def __post_init__(self) -> None:
         source = str(self.vehicle) if isinstance(self.vehicle, str | Path) else None
@@ -200,6 +212,15 @@ class ScenarioConfig:
         if self.noise_density is not None:
             check_in_range("noise_density", self.noise_density, 1e-9, 10.0)
         check_in_range("isolated_defects_per_km", self.isolated_defects_per_km, 0.0, 20.0)
+        form = self.model_form
+        if form is None:
+            form = ModelFormConfig.rigid()
+        elif isinstance(form, dict):
+            form = ModelFormConfig.from_dict(form)
+        elif not isinstance(form, ModelFormConfig):
+            raise RailenvValueError(f"model_form={form!r} must be a ModelFormConfig, a dict of "
+                                    "its fields or None (rigid)")
+        object.__setattr__(self, "model_form", form)
         object.__setattr__(self, "_cache", OrderedDict())
 
     def __getstate__(self) -> dict:
@@ -270,6 +291,9 @@ class Scenario:
         The true car body's centre-of-mass offset (Δx, Δy) [m].
     defects : tuple of railenv.track.defects.IsolatedDefect
         Isolated defects added to the profile (positions on the profile's x), for scoring.
+    model_form : ModelFormTruth or None
+        The flexible body, equipment, harmonics and non-linear elements of the true vehicle
+        (``vehicle`` is then that vehicle linearised about the run), for scoring.
     coherence : Coherence or None
     snr_db : float
     faults : dict site name -> tuple of fault objects
@@ -297,6 +321,7 @@ class Scenario:
     track_spectrum: object = None
     body_offset_m: tuple = (0.0, 0.0)
     defects: tuple = ()
+    model_form: ModelFormTruth | None = None
 
     _truth_cache: dict = field(default_factory=dict, repr=False)
 
@@ -421,7 +446,12 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         coherence = BogsjoCoherence(2 * half_gauge) if config.coherence == "bogsjo" \
             else RationalCoherence()
     v_max = speed * (1 + config.ramp_fraction) if config.speed_profile == "ramp" else speed
-    length = required_profile_length_m(vehicle, v_max, duration) + 50.0
+    form = draw_model_form(config.model_form, vehicle, np.random.default_rng([seed, 0x30DF]))
+    running = vehicle if form is None else form.vehicle
+    # the rigid truth's length unless the running vehicle needs more: the same track with
+    # and without the model-form physics
+    length = max(required_profile_length_m(vehicle, v_max, duration),
+                 required_profile_length_m(running, v_max, duration)) + 50.0
     profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence,
                          n_band=PROFILE_N_BAND, rng=rng)
     defects = ()
@@ -429,19 +459,25 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         defects = draw_defects(rng, DEFECT_MARGIN_M, length - DEFECT_MARGIN_M,
                                config.isolated_defects_per_km, two_rails=config.two_rails)
         profile = add_defects(profile, defects)
+    extra = {} if form is None else {"harmonics": form.harmonics, "nonlinear": form.nonlinear}
     if config.speed_profile == "ramp":
         n = round(duration * fs)
         history = speed * (1 + config.ramp_fraction * np.arange(n) / max(n - 1, 1))
-        response = simulate(vehicle, profile, history, duration, fs)
+        response = simulate(running, profile, history, duration, fs, **extra)
         mean_speed = float(history.mean())
     else:
-        response = simulate(vehicle, profile, speed, duration, fs)
+        response = simulate(running, profile, speed, duration, fs, **extra)
         mean_speed = speed
+    if form is not None:
+        vehicle = running
+        if form.nonlinear:  # the truth's modes: the vehicle linearised about this run
+            vehicle = equivalent_linear_vehicle(running, response, form.nonlinear)
+            response = replace(response, vehicle=vehicle)
     scenario = Scenario(config=config, seed=seed, nominal=nominal, vehicle=vehicle,
                         scale_factors=factors, speed_mps=mean_speed, track_class=track_class,
                         profile=profile, coherence=coherence, snr_db=snr, faults=faults,
                         response=response, track_family=family, track_spectrum=spectrum,
-                        body_offset_m=offset, defects=defects)
+                        body_offset_m=offset, defects=defects, model_form=form)
     cache[seed] = scenario
     while len(cache) > CACHE_SIZE:
         cache.popitem(last=False)
