@@ -231,14 +231,18 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
     n_pre, n_post = math.ceil(preroll * fs), math.ceil(POSTROLL_S * fs)
     v_max = float(kin.v_knots.max())
     input_top_hz = profile.n_band[1] * v_max
-    if harmonics is not None:
-        input_top_hz = max(input_top_hz, float(harmonics.top_frequency_hz(v_max)))
+    # harmonic lines are exact sinusoids and need only stay below the internal Nyquist: the
+    # cubic hold's amplitude error on a line, about (ωh)⁴/384, is 1e-3 at 8 samples per period
+    # (the output band's top at the usual 800 Hz) and grows only for lines above the output
+    # band, which the anti-alias filter removes
+    line_top_hz = 0.0 if harmonics is None else float(harmonics.top_frequency_hz(v_max))
     if method == "fft":
-        factor = max(2, math.ceil(2.5 * input_top_hz / fs))
+        factor = max(2, math.ceil(2.5 * max(input_top_hz, line_top_hz) / fs))
         solver = _solve_fft
     else:
         f_mode = float(vehicle.modes().frequencies_hz.max())
         factor = max(2, math.ceil(max(SAMPLES_PER_INPUT_PERIOD * input_top_hz,
+                                      SAMPLES_PER_MODE_PERIOD * line_top_hz,
                                       SAMPLES_PER_MODE_PERIOD * f_mode) / fs))
         solver = _solve_state_space
         if method == "nonlinear":
@@ -291,10 +295,11 @@ FAST_LENGTH_SLACK = 0.02
 
 
 def _fast_length(n_min: int, factor: int) -> int:
-    """Smallest even n >= n_min with n·factor a 5-smooth FFT length, within the slack."""
+    """Smallest even n >= n_min with n·factor a fast FFT length (11-smooth: pocketfft has
+    radix-7 and -11 passes), within the slack."""
     start = n_min + n_min % 2
     for n in range(start, int(start * (1 + FAST_LENGTH_SLACK)) + 2, 2):
-        if scipy.fft.next_fast_len(n * factor, real=True) == n * factor:
+        if scipy.fft.next_fast_len(n * factor, real=False) == n * factor:
             return n
     return start
 
