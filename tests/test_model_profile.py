@@ -120,7 +120,8 @@ def test_defect_response_is_not_a_sensor_spike():
 def defect_scenario():
     config = ScenarioConfig(vehicle="17dof", parameter_scatter=0.10, parameterisation="element",
                             body_com_offset_m=0.05, profile_family="fra", snr_db=20.0,
-                            isolated_defects_per_km=2.0, fault_probabilities={})
+                            isolated_defects_per_km=2.0, fault_probabilities={},
+                            model_form=None)
     return realise(config, 0)
 
 
@@ -159,7 +160,7 @@ def _coherence(evaluation, scenario) -> dict:
 @pytest.mark.slow
 def test_kalman_beats_axle_box_on_an_out_of_class_truth(defect_scenario):
     """Per-element scatter 10 %, a 5 cm centre-of-mass offset, an FRA track with defects, SNR
-    20 dB: the estimator sees the nominal vehicle only (updated from the data). Every band
+    20 dB, a rigid linear vehicle: the estimator sees the nominal vehicle only (updated from the data). Every band
     passes on both layouts, where axle-box integration fails D2 and D3, by its coherence (over
     80 pairs, D3 γ² 0.998 against 0.731 augmented, 0.960 against 0.595 poor; its |H| error is
     larger in D1, 0.6-1.1 against 0.1 %, benchmarks/bench_track_estimators.py)."""
@@ -198,7 +199,7 @@ def _kalman_and_oracle(family, seed=0):
     from railenv.evaluation.oracle import oracle_profile
 
     config = ScenarioConfig(parameter_scatter=0.10, fault_probabilities={}, snr_db=20.0,
-                            profile_family=family)
+                            profile_family=family, model_form=None)
     scenario = realise(config, seed)
     processing = ProcessingConfig.default_for(scenario.nominal, track_estimator="kalman")
     evaluation = evaluate_on("poor", processing, scenario)

@@ -59,7 +59,7 @@ def test_a_registered_method_is_an_option_an_action_and_a_score(toy):
     assert info["processing"]["oma_method"] == toy and np.isfinite(reward)
     # the nominal modes of an unscattered 6-DOF truth are the true modes: every mode pairs
     config = ScenarioConfig(vehicle="6dof", parameter_scatter=0.0, body_com_offset_m=0.0,
-                            **SMALL)
+                            model_form=None, **SMALL)
     processing = ProcessingConfig.default_for(config.vehicle, fs_hz=100.0, oma_method=toy)
     evaluation = evaluate_on(["Z1", "Z4", "bogie1_centre", "body_axle1", "body_axle4"],
                              processing, realise(config, 0))

@@ -448,10 +448,10 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
     v_max = speed * (1 + config.ramp_fraction) if config.speed_profile == "ramp" else speed
     form = draw_model_form(config.model_form, vehicle, np.random.default_rng([seed, 0x30DF]))
     running = vehicle if form is None else form.vehicle
-    # the rigid truth's length unless the running vehicle needs more: the same track with
-    # and without the model-form physics
-    length = max(required_profile_length_m(vehicle, v_max, duration),
-                 required_profile_length_m(running, v_max, duration)) + 50.0
+    # the rigid truth's length, whose 50 m margin covers the running vehicle's pre-roll (the
+    # same track with and without the model-form physics) unless it needs more still
+    length = required_profile_length_m(vehicle, v_max, duration) + 50.0
+    length = max(length, required_profile_length_m(running, v_max, duration) + 1.0)
     profile = synthesize(spectrum, length, PROFILE_DX_M, coherence=coherence,
                          n_band=PROFILE_N_BAND, rng=rng)
     defects = ()
