@@ -51,7 +51,8 @@ PREROLL_TIME_CONSTANTS = 7.0
 MAX_PREROLL_S = 120.0
 POSTROLL_S = 1.0
 #: State-space internal rate: at least this many samples per period of the input band's top
-#: frequency and per period of the highest natural frequency.
+#: frequency within the output band, and per period of the highest input frequency and of the
+#: highest natural frequency.
 SAMPLES_PER_INPUT_PERIOD = 10.0
 SAMPLES_PER_MODE_PERIOD = 2.5
 
@@ -241,8 +242,10 @@ def simulate(vehicle: VehicleModel, profile: Profile, speed_mps: float | np.ndar
         solver = _solve_fft
     else:
         f_mode = float(vehicle.modes().frequencies_hz.max())
-        factor = max(2, math.ceil(max(SAMPLES_PER_INPUT_PERIOD * input_top_hz,
-                                      SAMPLES_PER_MODE_PERIOD * line_top_hz,
+        # the hold must be accurate in the output band; input content above it (filtered
+        # out) needs only to stay below the internal Nyquist
+        factor = max(2, math.ceil(max(SAMPLES_PER_INPUT_PERIOD * min(input_top_hz, fs / 2),
+                                      SAMPLES_PER_MODE_PERIOD * max(input_top_hz, line_top_hz),
                                       SAMPLES_PER_MODE_PERIOD * f_mode) / fs))
         solver = _solve_state_space
         if method == "nonlinear":
