@@ -179,12 +179,13 @@ def score_layouts(scenario, layouts: list, processing, score) -> list[dict]:
 
 
 #: The reference search problem of the layout-search benchmark and test: the 6-DOF vehicle,
-#: its 19 candidate sites, 5 sensors (11,628 layouts), one tiny scenario (10 s at 50 Hz,
-#: env defaults otherwise), where exhaustive search gives the optimum.
+#: its 19 candidate sites, 5 sensors (11,628 layouts), one tiny scenario (10 s at 50 Hz, a
+#: rigid linear vehicle, env defaults otherwise), where exhaustive search gives the optimum: a
+#: benchmark of the searches, whose answer the truth's physics does not change.
 REFERENCE_SENSORS = 5
 
 
 def reference_problem(memo: dict | None = None, budget: int = 1000) -> LayoutObjective:
-    config = ScenarioConfig(vehicle="6dof", duration_s=10.0, fs_hz=50.0)
+    config = ScenarioConfig(vehicle="6dof", duration_s=10.0, fs_hz=50.0, model_form=None)
     processing = ProcessingConfig.default_for(config.vehicle, fs_hz=50.0)
     return LayoutObjective(config, [0], processing, ScoreConfig(), budget, memo=memo)
