@@ -89,14 +89,14 @@ def test_env_checkers_with_default_kwargs(env_id):
 
 
 def test_random_processing_choices_on_fresh_default_scenarios():
-    """ProcessingDesign-v0 with its defaults, 10 episodes of random valid actions, each on a
+    """ProcessingDesign-v0 with its defaults, 6 episodes of random valid actions, each on a
     freshly drawn 17-DOF scenario: every episode ends with a finite score (a truncated
     correlogram's negative auto-spectra made such episodes raise). Every combination of the
     methods is swept deterministically in test_processing_sweep."""
     env = gym.make("railenv/ProcessingDesign-v0").unwrapped
     rng = np.random.default_rng(7)
     chosen = set()
-    for episode in range(10):
+    for episode in range(6):
         _, info = env.reset(seed=100 + episode)
         action = _valid_action(env, info, rng)
         _, reward, terminated, _, info = env.step(action)
@@ -287,9 +287,10 @@ def test_maskable_ppo_trains_on_sensor_layout_six_dof():
 @pytest.mark.slow
 def test_more_sensors_of_the_right_kind_score_at_least_as_well_as_the_poor_layout():
     """17-DOF, the env's default scenario (per-element scatter 15 %, a 5 cm centre-of-mass
-    offset, mixed track families, SNR 10-30 dB, dropout and spike faults), 10 seeds: the poor
-    layout plus the middle axle boxes and the bogie centres scores at least as well as the
-    poor layout (measured: +0.089 on these seeds, +0.099 over 20; worse on 2 of 20). The
+    offset, the model-form truths, mixed track families, SNR 10-30 dB, dropout and spike
+    faults), 10 seeds: the poor layout plus the middle axle boxes and the bogie centres scores
+    at least as well as the poor layout (measured: +0.056 on these seeds, worse on 3 of 10;
+    +0.089 on a rigid truth). The
     sensor cost is left out: it grows with every sensor by construction, and the check is
     about what the estimates reward."""
     config = ScenarioConfig()

@@ -23,7 +23,7 @@ def _printed_table(text: str) -> dict:
 
 @pytest.mark.slow
 def test_readme_python_examples_print_what_it_says():
-    """The quickstart (about 17 s on one core) is the slow part."""
+    """The quickstart (about 35 s on one core) is the slow part."""
     ns = run_blocks(README)
     text = README.read_text(encoding="utf-8")
     expected = re.search(r"prints, in about.*?```\n(.*?)\n```", text, re.S).group(1)
