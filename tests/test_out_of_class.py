@@ -153,8 +153,8 @@ def test_element_update_with_a_shape_free_input_on_every_family(family):
 def test_noisy_recordings_of_element_scattered_vehicles_on_every_family(family):
     """The env's processing on simulated 300 s recordings at SNR 20 dB, per-element scatter
     10 %, no centre-of-mass offset, a rigid linear vehicle (the model-form truths break these
-    estimators today: ``railenv robustness``), two scenario seeds per family, augmented layout: every
-    mode below 10 Hz identified, mean |Δf|/f <= 1.5 % and |Δζ|/ζ <= 10 % per scenario, MAC
+    estimators today: ``railenv robustness``), two scenario seeds per family, augmented layout:
+    every mode below 10 Hz identified, mean |Δf|/f <= 1.5 % and |Δζ|/ζ <= 10 % per scenario, MAC
     >= 0.95, at least 5 of the 6 D1-D3 bands within tolerance and the family and class right
     (over 20 seeds: 0.7 %, 1 %, 0.995, 97-98 % of the bands, every class; the README's
     robustness table)."""
@@ -175,8 +175,8 @@ def test_noisy_recordings_of_element_scattered_vehicles_on_every_family(family):
 
 
 def test_poor_layout_reports_what_it_cannot_see():
-    """The poor layout has no sensor on bogie 1: on a per-element (rigid, linear) truth some bogie modes are
-    reported unobserved (not guessed), and each mode it reports lies within 4 of its
+    """The poor layout has no sensor on bogie 1: on a per-element (rigid, linear) truth some
+    bogie modes are reported unobserved (not guessed), and each mode it reports lies within 4 of its
     propagated standard deviations (+0.5 %) of the truth — the uncertainty treats residuals
     as independent, which Welch entries are not, so it is optimistic (measured on seeds
     0-2: errors up to 3.8 σ, stds 0.3-3.3 %)."""
