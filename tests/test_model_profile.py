@@ -161,9 +161,10 @@ def _coherence(evaluation, scenario) -> dict:
 def test_kalman_beats_axle_box_on_an_out_of_class_truth(defect_scenario):
     """Per-element scatter 10 %, a 5 cm centre-of-mass offset, an FRA track with defects, SNR
     20 dB, a rigid linear vehicle: the estimator sees the nominal vehicle only (updated from
-    the data). Every band passes on both layouts, where axle-box integration fails D2 and D3, by its coherence (over
-    80 pairs, D3 γ² 0.998 against 0.731 augmented, 0.960 against 0.595 poor; its |H| error is
-    larger in D1, 0.6-1.1 against 0.1 %, benchmarks/bench_track_estimators.py)."""
+    the data). Every band passes on both layouts, where axle-box integration fails D2 and D3,
+    by its coherence (over 80 pairs, D3 γ² 0.998 against 0.731 augmented, 0.960 against 0.595
+    poor; its |H| error is larger in D1, 0.6-1.1 against 0.1 %,
+    benchmarks/bench_track_estimators.py)."""
     scenario = defect_scenario
     for layout_name in ("augmented", "poor"):
         layout = Layout.preset(layout_name, scenario.nominal)
