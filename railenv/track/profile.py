@@ -12,6 +12,7 @@ import scipy.fft
 
 from railenv.errors import RailenvValueError, as_finite_array
 from railenv.track.coherence import Coherence
+from railenv.track.interpolation import quintic_hermite
 from railenv.track.spectra import TrackSpectrum
 
 #: wheel_inputs interpolates with quintic Hermite polynomials (values and the first two
@@ -19,8 +20,6 @@ from railenv.track.spectra import TrackSpectrum
 #: of the profile (band-limited FFT upsampling gets it there exactly when the profile's own
 #: grid is coarser). Error bound h⁶/46080·|z⁽⁶⁾|: 2.9e-5 of a sinusoid's amplitude at 6 points.
 POINTS_PER_WAVELENGTH = 6
-#: Points interpolated per vectorised pass (its temporaries fit a core's L2 cache).
-INTERPOLATION_CHUNK = 8192
 
 
 @dataclass(frozen=True)
@@ -144,33 +143,15 @@ class Profile:
         """z, z′ and z″ (the first ``n_orders`` of them) of one rail at ``position_m`` (any
         shape, in [0, length_m]) [m, m/m, 1/m].
 
-        Quintic Hermite interpolation between nodes i and i+1 (the last node wraps to the
-        first), t = (x − x_i)/h: for each derivative order q,
+        Quintic Hermite interpolation (:func:`railenv.track.interpolation.quintic_hermite`)
+        between nodes i and i+1 (the last node wraps to the first), t = (x − x_i)/h: for each
+        derivative order q,
         z⁽q⁾(x) = Σ_{r=0..2} h^r [z⁽q+r⁾_i A_r(t) + z⁽q+r⁾_{i+1} B_r(t)] with
         A_0 = 1 − 10t³ + 15t⁴ − 6t⁵, A_1 = t − 6t³ + 8t⁴ − 3t⁵, A_2 = (t² − 3t³ + 3t⁴ − t⁵)/2,
         B_0 = 10t³ − 15t⁴ + 6t⁵, B_1 = −4t³ + 7t⁴ − 3t⁵, B_2 = (t³ − 2t⁴ + t⁵)/2.
         """
         h, nodes = self._nodes(rail)
-        n = nodes.shape[0]
-        flat = np.ravel(position_m)
-        out = np.empty((n_orders, flat.size))
-        for start in range(0, flat.size, INTERPOLATION_CHUNK):  # temporaries stay in cache
-            cell = flat[start:start + INTERPOLATION_CHUNK] / h
-            left = np.minimum(np.floor(cell).astype(np.intp), n - 1)
-            t = cell - left
-            right = left + 1
-            right[right == n] = 0
-            u = 1.0 - t  # factored forms: B_r(t) = ±A_r(1 − t)
-            a, b = u * u * u, t * t * t
-            basis = ((a * (1 + t * (3 + 6 * t)), (h * a) * t * (1 + 3 * t),
-                      (0.5 * h * h * a) * t * t),
-                     (b * (1 + u * (3 + 6 * u)), (-h * b) * u * (1 + 3 * u),
-                      (0.5 * h * h * b) * u * u))
-            at_left, at_right = nodes[left], nodes[right]  # (chunk, 5): contiguous rows
-            for order in range(n_orders):
-                out[order, start:start + cell.size] = sum(
-                    at_left[:, order + r] * basis[0][r] + at_right[:, order + r] * basis[1][r]
-                    for r in range(3))
+        out = quintic_hermite(nodes, h, np.ravel(position_m), n_orders)
         return tuple(values.reshape(np.shape(position_m)) for values in out)
 
     @property
