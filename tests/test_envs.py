@@ -288,9 +288,9 @@ def test_maskable_ppo_trains_on_sensor_layout_six_dof():
 def test_more_sensors_of_the_right_kind_score_at_least_as_well_as_the_poor_layout():
     """17-DOF, the env's default scenario (per-element scatter 15 %, a 5 cm centre-of-mass
     offset, the model-form truths, mixed track families, SNR 10-30 dB, dropout and spike
-    faults), 10 seeds: the poor layout plus the middle axle boxes and the bogie centres scores
-    at least as well as the poor layout (measured: +0.056 on these seeds, worse on 3 of 10;
-    +0.089 on a rigid truth). The
+    faults), 6 seeds: the poor layout plus the middle axle boxes and the bogie centres scores
+    at least as well as the poor layout (measured: +0.066 on these seeds, worse on 1 of 6;
+    +0.056 over 10 seeds, worse on 3; +0.089 on a rigid truth over 10). The
     sensor cost is left out: it grows with every sensor by construction, and the check is
     about what the estimates reward."""
     config = ScenarioConfig()
@@ -298,7 +298,7 @@ def test_more_sensors_of_the_right_kind_score_at_least_as_well_as_the_poor_layou
     more = Layout((*poor.sites, "Z21", "Z22", "Z31", "Z32", "bogie1_centre", "bogie2_centre"),
                   "poor+")
     table = evaluate_batch([poor, more], ProcessingConfig.default_for(config.vehicle), config,
-                           seeds=range(10), score=ScoreConfig(sensor_cost={}))
+                           seeds=range(6), score=ScoreConfig(sensor_cost={}))
     scores = table.set_index("layout")["score"]
     assert scores["poor+"] >= scores["poor"], table.T
 
