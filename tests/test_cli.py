@@ -189,6 +189,7 @@ def test_killed_optimize_resumes_its_study_without_losing_trials(tmp_path):
     assert len(set(layouts)) == 16
 
 
+@pytest.mark.slow
 def test_demo_small(tmp_path, capsys):
     assert main(["demo", "--scenarios", "1", "--budget", "3", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

@@ -79,6 +79,7 @@ def test_env_checkers_with_small_non_default_kwargs(env_id):
     sb3_check_env(env.unwrapped)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 def test_env_checkers_with_default_kwargs(env_id):
     """The defaults, untouched: the 17-DOF vehicle, its 45 sites, 300 s at 200 Hz, a fresh
@@ -88,6 +89,7 @@ def test_env_checkers_with_default_kwargs(env_id):
     sb3_check_env(env.unwrapped)
 
 
+@pytest.mark.slow
 def test_random_processing_choices_on_fresh_default_scenarios():
     """ProcessingDesign-v0 with its defaults, 6 episodes of random valid actions, each on a
     freshly drawn 17-DOF scenario: every episode ends with a finite score (a truncated
