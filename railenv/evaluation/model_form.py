@@ -117,8 +117,10 @@ class ModelFormConfig:
     wheel_diameter_m : range
         Tread diameter per wheelset [m] (default 0.84–0.92).
     sleeper_amplitude_m : range
-        First-harmonic amplitude of the sleeper-passing deflection [m] (default 0.01–0.04 mm;
-        the second and third harmonics at 20–50 % and 5–20 % of it). 0 turns it off.
+        First-harmonic amplitude (Q/k̄) ε₁ of the sleeper-passing deflection [m] (default
+        0.01–0.04 mm: a support-stiffness modulation ε₁ of 1.4–5.5 % under the 17-DOF car's
+        73 kN static wheel load on a 100 kN/mm support; the second and third harmonics at
+        20–50 % and 5–20 % of it). 0 turns it off.
     sleeper_pitch_m : float
         Default 0.6.
     nonlinear_dampers : bool
