@@ -155,7 +155,7 @@ def modal_analysis(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray,
     poles, shapes, scaling = pack(upper)
     real_poles, real_shapes, real_scaling = pack(is_real)
     if real_poles.size:
-        logger.info("%d real pole(s) (overdamped or rigid-body motion): %s",
+        logger.debug("%d real pole(s) (overdamped or rigid-body motion): %s",
                     real_poles.size, np.round(real_poles.real, 6))
     if 2 * poles.size + real_poles.size != 2 * n:
         raise RailenvValueError(
