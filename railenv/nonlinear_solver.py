@@ -753,14 +753,10 @@ def equivalent_linear_vehicle(vehicle: VehicleModel, response, elements, *,
     coefficients = equivalent_parameters(vehicle, response, elements)
     if name is not None and not isinstance(name, str):
         raise RailenvTypeError(f"name={name!r} must be a string or None")
-    builder = VehicleBuilder(name or vehicle.name)
-    for body in vehicle.bodies:
-        builder.add_body(body)
-    for contact in vehicle.contacts:
-        builder.add_contact(contact)
-    for element in vehicle.elements:
-        changes = {field: coefficients[f"{element.name}.{field}"]
-                   for field in ("stiffness_n_per_m", "damping_ns_per_m")
-                   if f"{element.name}.{field}" in coefficients}
-        builder.add_element(replace(element, **changes))
-    return builder.build(parameters=vehicle.parameters)
+    def element(e):
+        return replace(e, **{field: coefficients[f"{e.name}.{field}"]
+                             for field in ("stiffness_n_per_m", "damping_ns_per_m")
+                             if f"{e.name}.{field}" in coefficients})
+
+    return VehicleBuilder.from_vehicle(vehicle, element=element,
+                                       name=name).build(parameters=vehicle.parameters)

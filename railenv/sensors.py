@@ -25,12 +25,13 @@ from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, fi
 from railenv.vehicles.components import BodyPoint
 from railenv.vehicles.equipment import EQUIPMENT_PREFIX
 from railenv.vehicles.model import VehicleModel
+from railenv.vehicles.presets import BODY_OVERHANG_M
 
 COST_CLASSES = ("axle_box", "bogie", "body", "equipment")
 
 AXES = ("vertical", "lateral")
 #: How far the car body's ends reach beyond the outer axles, by default [m].
-DEFAULT_BODY_OVERHANG_M = 2.0
+DEFAULT_BODY_OVERHANG_M = BODY_OVERHANG_M
 
 
 @dataclass(frozen=True, eq=False)

@@ -163,7 +163,8 @@ def unmodelled_modes(vehicle, mode_shapes: np.ndarray, nominal_dofs) -> np.ndarr
     """Which modes (columns of ``mode_shapes``, DOFs of ``vehicle``) are unmodelled: their
     kinetic-energy share Σ M_ii |ψ_i|² over the DOFs not in ``nominal_dofs`` exceeds
     :data:`UNMODELLED_ENERGY_SHARE`. Shape (n_modes,), bool."""
-    outside = np.array([name not in set(nominal_dofs) for name in vehicle.dof_names])
+    nominal = set(nominal_dofs)
+    outside = np.array([name not in nominal for name in vehicle.dof_names])
     if not outside.any() or mode_shapes.shape[1] == 0:
         return np.zeros(mode_shapes.shape[1], dtype=bool)
     energy = np.diag(vehicle.M)[:, None] * np.abs(mode_shapes) ** 2
@@ -176,14 +177,9 @@ def group_diagnostics(group: str, mask: np.ndarray, pairs, mac_matrix, f_ref, z_
     one group (``mask`` over the targets); NaN where the group has no target or no pair."""
     n = int(np.sum(mask))
     inside = [(r, e) for r, e in pairs if mask[r]]
-    f_err = [abs(modal.frequencies_hz[e] - f_ref[r]) / f_ref[r] for r, e in inside]
-    z_err = [abs(modal.damping_ratios[e] - z_ref[r]) / z_ref[r] for r, e in inside]
-    macs = [mac_matrix[r, e] for r, e in inside]
     return {f"{group}_targets": n,
             f"{group}_identified_fraction": len(inside) / n if n else np.nan,
-            f"{group}_frequency_error": float(np.mean(f_err)) if f_err else np.nan,
-            f"{group}_damping_error": float(np.mean(z_err)) if z_err else np.nan,
-            f"{group}_mac_paired": float(np.mean(macs)) if macs else np.nan}
+            **_paired_errors(inside, mac_matrix, f_ref, z_ref, modal, f"{group}_")}
 
 
 #: The band of the out-of-class targets' identified fraction [Hz].
@@ -194,16 +190,21 @@ def modal_diagnostics(pairs, mac_matrix, f_ref, z_ref, modal) -> dict:
     """Raw errors of a pairing: mean |Δf|/f, |Δζ|/ζ and MAC over the paired modes (NaN with
     none), the paired fraction of the target modes below :data:`DIAGNOSTIC_MAX_HZ`, and the
     count of modes reported unobserved."""
+    low = f_ref < DIAGNOSTIC_MAX_HZ
+    paired_low = sum(1 for r, _ in pairs if low[r])
+    return {**_paired_errors(pairs, mac_matrix, f_ref, z_ref, modal),
+            "identified_below_10hz": paired_low / max(int(low.sum()), 1),
+            "n_unobserved": int(np.size(modal.unobserved_hz))}
+
+
+def _paired_errors(pairs, mac_matrix, f_ref, z_ref, modal, prefix: str = "") -> dict:
+    """Mean |Δf|/f, |Δζ|/ζ and MAC over ``pairs`` (NaN with none)."""
     f_err = [abs(modal.frequencies_hz[e] - f_ref[r]) / f_ref[r] for r, e in pairs]
     z_err = [abs(modal.damping_ratios[e] - z_ref[r]) / z_ref[r] for r, e in pairs]
     macs = [mac_matrix[r, e] for r, e in pairs]
-    low = f_ref < DIAGNOSTIC_MAX_HZ
-    paired_low = sum(1 for r, _ in pairs if low[r])
-    return {"frequency_error": float(np.mean(f_err)) if f_err else np.nan,
-            "damping_error": float(np.mean(z_err)) if z_err else np.nan,
-            "mac_paired": float(np.mean(macs)) if macs else np.nan,
-            "identified_below_10hz": paired_low / max(int(low.sum()), 1),
-            "n_unobserved": int(np.size(modal.unobserved_hz))}
+    return {f"{prefix}frequency_error": float(np.mean(f_err)) if f_err else np.nan,
+            f"{prefix}damping_error": float(np.mean(z_err)) if z_err else np.nan,
+            f"{prefix}mac_paired": float(np.mean(macs)) if macs else np.nan}
 
 
 @dataclass(frozen=True, eq=False)

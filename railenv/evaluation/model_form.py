@@ -40,11 +40,10 @@ from railenv.vehicles.equipment import MountedEquipment, with_equipment
 from railenv.vehicles.flexible import beam_elastic_modes, with_flexible_body
 from railenv.vehicles.model import VehicleModel
 from railenv.vehicles.nonlinear_elements import BilinearDamper, BumpStop, CoulombFriction
+from railenv.vehicles.presets import BODY_OVERHANG_M
 
 #: Elements whose name starts with this are the secondary suspension (the presets' naming).
 SECONDARY_PREFIX = "secondary"
-#: How far the car body reaches beyond the outer axles [m] (the sites' overhang).
-BODY_OVERHANG_M = 2.0
 #: Reference EI and GJ of the drawn car body before scaling to the drawn frequencies.
 _REFERENCE_EI_NM2 = 2.5e9
 _REFERENCE_GJ_NM2 = 4.0e8

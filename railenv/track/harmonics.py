@@ -310,8 +310,7 @@ class HarmonicExcitation:
             # contact j sits at s + o_j on the track (railenv.track.profile.WheelInputs), so
             # its series is the one at s with phases φ_h + h κ₀ o_j: one set of phasors serves
             # every contact
-            lags = np.array([c.x_m for c in vehicle.contacts])
-            lags = lags.max() - lags
+            lags = vehicle.contact_lags_m
             offsets = lags.max() - lags
             sleepers = self.sleepers
             kappa = 2 * np.pi / sleepers.pitch_m

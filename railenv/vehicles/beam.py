@@ -272,6 +272,13 @@ class BeamSection:
 
 
 # --- constructors ---------------------------------------------------------------------------
+def _checked_basics(length_m, mass_kg, bending_stiffness_nm2, n_elements, centre_x_m):
+    """(L, m, EI, n_el, x_c) of a section builder's arguments, validated."""
+    return (check_positive("length_m", length_m), check_positive("mass_kg", mass_kg),
+            check_positive("bending_stiffness_nm2", bending_stiffness_nm2),
+            _check_n_elements(n_elements), check_finite("centre_x_m", centre_x_m))
+
+
 def uniform_beam(length_m: float, mass_kg: float, bending_stiffness_nm2: float,
                  n_elements: int = 100, *, torsional_stiffness_nm2: float | None = None,
                  roll_inertia_kgm2: float | None = None, centre_x_m: float = 0.0
@@ -299,11 +306,8 @@ def uniform_beam(length_m: float, mass_kg: float, bending_stiffness_nm2: float,
     -------
     BeamSection
     """
-    length = check_positive("length_m", length_m)
-    mass = check_positive("mass_kg", mass_kg)
-    ei = check_positive("bending_stiffness_nm2", bending_stiffness_nm2)
-    n_el = _check_n_elements(n_elements)
-    centre = check_finite("centre_x_m", centre_x_m)
+    length, mass, ei, n_el, centre = _checked_basics(length_m, mass_kg, bending_stiffness_nm2,
+                                                     n_elements, centre_x_m)
     gj, rho_j = _uniform_torsion(torsional_stiffness_nm2, roll_inertia_kgm2, length)
     return BeamSection(
         node_x_m=np.linspace(centre - 0.5 * length, centre + 0.5 * length, n_el + 1),
@@ -393,11 +397,8 @@ def car_body_section(length_m: float, mass_kg: float, *, bending_stiffness_nm2: 
     -------
     BeamSection
     """
-    length = check_positive("length_m", length_m)
-    mass = check_positive("mass_kg", mass_kg)
-    ei = check_positive("bending_stiffness_nm2", bending_stiffness_nm2)
-    n_el = _check_n_elements(n_elements)
-    centre = check_finite("centre_x_m", centre_x_m)
+    length, mass, ei, n_el, centre = _checked_basics(length_m, mass_kg, bending_stiffness_nm2,
+                                                     n_elements, centre_x_m)
     end = check_positive("end_zone_length_m", end_zone_length_m)
     if 2.0 * end >= length:
         raise RailenvValueError(f"end_zone_length_m={end_zone_length_m!r} must be below half "

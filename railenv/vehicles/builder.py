@@ -49,6 +49,20 @@ class VehicleBuilder:
         self._contacts: list[RailContact] = []
         self._elements: list[SpringDamper] = []
 
+    @classmethod
+    def from_vehicle(cls, vehicle: VehicleModel, *, body=None, contact=None, element=None,
+                     name: str | None = None) -> VehicleBuilder:
+        """A builder holding ``vehicle``'s parts in their order, each body, contact and element
+        passed through ``body``, ``contact`` and ``element`` (functions of the part returning
+        its replacement; None keeps it). Add more parts, then :meth:`build`."""
+        builder = cls(name or vehicle.name)
+        for part, add, change in ((vehicle.bodies, builder.add_body, body),
+                                  (vehicle.contacts, builder.add_contact, contact),
+                                  (vehicle.elements, builder.add_element, element)):
+            for item in part:
+                add(change(item) if change else item)
+        return builder
+
     def add_body(self, body: RigidBody) -> RigidBody:
         """Add a rigid body; its name must be new."""
         self._check_new("body", body.name, [b.name for b in self._bodies])
@@ -163,13 +177,13 @@ def mirrored(vehicle: VehicleModel) -> VehicleModel:
     def flip(point: BodyPoint) -> BodyPoint:
         return replace(point, x_m=-point.x_m)
 
-    builder = VehicleBuilder(f"{vehicle.name} (reversed)")
-    for body in vehicle.bodies:
-        builder.add_body(replace(body, x_m=-body.x_m,
-                                 elastic_modes=tuple(m.mirrored() for m in body.elastic_modes)))
-    for contact in vehicle.contacts:
-        builder.add_contact(replace(contact, x_m=-contact.x_m))
-    for element in vehicle.elements:
-        lower = element.lower if isinstance(element.lower, str) else flip(element.lower)
-        builder.add_element(replace(element, upper=flip(element.upper), lower=lower))
-    return builder.build(parameters=vehicle.parameters)
+    def element(e):
+        lower = e.lower if isinstance(e.lower, str) else flip(e.lower)
+        return replace(e, upper=flip(e.upper), lower=lower)
+
+    return VehicleBuilder.from_vehicle(
+        vehicle, name=f"{vehicle.name} (reversed)",
+        body=lambda b: replace(b, x_m=-b.x_m,
+                               elastic_modes=tuple(m.mirrored() for m in b.elastic_modes)),
+        contact=lambda c: replace(c, x_m=-c.x_m), element=element,
+    ).build(parameters=vehicle.parameters)

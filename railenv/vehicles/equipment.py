@@ -124,13 +124,7 @@ def with_equipment(vehicle: VehicleModel, equipment, *, from_body: bool = True,
                                     f"{vehicle.name!r} ({sorted(bodies)})")
         if from_body:
             bodies[box.body] = _without(bodies[box.body], box)
-    builder = VehicleBuilder(name or vehicle.name)
-    for body in vehicle.bodies:
-        builder.add_body(bodies[body.name])
-    for contact in vehicle.contacts:
-        builder.add_contact(contact)
-    for element in vehicle.elements:
-        builder.add_element(element)
+    builder = VehicleBuilder.from_vehicle(vehicle, body=lambda b: bodies[b.name], name=name)
     for box in boxes:
         host = bodies[box.body]
         dofs = tuple(d for d in ("bounce", "pitch", "roll") if d in host.dofs)

@@ -141,11 +141,7 @@ def with_flexible_body(vehicle: VehicleModel, modes: tuple, body: str = "body", 
     The points of every element and site on the body must lie within the modes' stations.
     """
     check_known_names("body", [body], [b.name for b in vehicle.bodies])
-    builder = VehicleBuilder(name or vehicle.name)
-    for b in vehicle.bodies:
-        builder.add_body(replace(b, elastic_modes=tuple(modes)) if b.name == body else b)
-    for contact in vehicle.contacts:
-        builder.add_contact(contact)
-    for element in vehicle.elements:
-        builder.add_element(element)
-    return builder.build(parameters=vehicle.parameters)
+    return VehicleBuilder.from_vehicle(
+        vehicle, name=name,
+        body=lambda b: replace(b, elastic_modes=tuple(modes)) if b.name == body else b,
+    ).build(parameters=vehicle.parameters)

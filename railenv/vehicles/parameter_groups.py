@@ -146,20 +146,19 @@ def scaled_parameters(vehicle: VehicleModel, factors: dict[str, float], *,
         if not (np.isfinite(float(value)) and float(value) > 0):
             raise RailenvValueError(f"factors[{key!r}]={value!r} must be a finite scale > 0")
     dx, dy = (float(v) for v in body_offset_m)
-    builder = VehicleBuilder(name or vehicle.name)
-    for body in vehicle.bodies:
-        scaled = {f: getattr(body, f) * float(factors.get(f"{body.name}.{f}", 1.0))
-                  for f in _BODY_FIELDS if getattr(body, f) is not None}
-        if body.name == "body":
-            scaled.update(x_m=body.x_m + dx, y_m=body.y_m + dy)
-        builder.add_body(replace(body, **scaled))
-    for contact in vehicle.contacts:
-        builder.add_contact(contact)
-    for element in vehicle.elements:
-        builder.add_element(replace(element, **{
-            f: getattr(element, f) * float(factors.get(f"{element.name}.{f}", 1.0))
-            for f in _ELEMENT_FIELDS}))
-    return builder.build(parameters=vehicle.parameters)
+    def body(b):
+        scaled = {f: getattr(b, f) * float(factors.get(f"{b.name}.{f}", 1.0))
+                  for f in _BODY_FIELDS if getattr(b, f) is not None}
+        if b.name == "body":
+            scaled.update(x_m=b.x_m + dx, y_m=b.y_m + dy)
+        return replace(b, **scaled)
+
+    def element(e):
+        return replace(e, **{f: getattr(e, f) * float(factors.get(f"{e.name}.{f}", 1.0))
+                             for f in _ELEMENT_FIELDS})
+
+    return VehicleBuilder.from_vehicle(vehicle, body=body, element=element,
+                                       name=name).build(parameters=vehicle.parameters)
 
 
 def scaled_vehicle(vehicle: VehicleModel, factors: dict[str, float], *,

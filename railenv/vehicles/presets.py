@@ -151,8 +151,8 @@ class FullCar17Parameters(_Parameters):
                                               "body_torsion_hz")
 
 
-#: How far the car body reaches beyond the outer axles [m] (the sites' default overhang,
-#: :data:`railenv.sensors.DEFAULT_BODY_OVERHANG_M`).
+#: How far the car body reaches beyond the outer axles [m]: the length of a flexible body, and
+#: the sites' default overhang (:data:`railenv.sensors.DEFAULT_BODY_OVERHANG_M`).
 BODY_OVERHANG_M = 2.0
 
 
