@@ -56,7 +56,12 @@ from estimators.spectra import SpectralMatrix
 from railenv.errors import check_choice
 from railenv.modal import modal_analysis
 from railenv.track.input_psd import input_structure
-from railenv.vehicles.parameter_groups import PARAMETER_KINDS, group_matrices, key_group
+from railenv.vehicles.parameter_groups import (
+    PARAMETER_KINDS,
+    group_matrices,
+    is_elastic_set,
+    key_group,
+)
 
 DEFAULT_FIXED = ("body_mass", "wheel_mass", "contact_stiffness")
 #: The fit keeps every parameter within a factor MAX_SCALE of its nominal value.
@@ -68,6 +73,13 @@ OFFSET_PRIOR_M = 0.1
 #: A parameter (or a mode's frequency) is observed when the data shrink its prior std below
 #: this fraction.
 OBSERVED_FRACTION = 0.5
+#: Least prior std of the log modal mass, stiffness and damping of elastic DOFs: a residual
+#: DOF (:mod:`estimators.oma.residual_dofs`) starts from a generic uniform beam, so the
+#: prior must not hold it there (0.5: a factor 1.65 at one std).
+ELASTIC_PRIOR_STD = 0.5
+#: A mode of the updated model is reported as "elastic" when more than this fraction of its
+#: kinetic energy is in the bodies' elastic DOFs.
+ELASTIC_ENERGY_FRACTION = 0.5
 #: Running-mean width [lines] of the auto-spectra that normalise the residual: with the raw
 #: ones the 300 s, 17-DOF fits were biased by up to −1.5 % on the bogie modes (weights that
 #: follow each line's estimation error); 9 lines halved it (2400 s records remove it).
@@ -227,7 +239,8 @@ class UpdateSettings:
 
 def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation: np.ndarray,
                  *, rail_observation: np.ndarray | None = None,
-                 settings: UpdateSettings | None = None) -> ModelUpdate:
+                 settings: UpdateSettings | None = None,
+                 start_scales: dict | None = None) -> ModelUpdate:
     """Update the parameters of the nominal ``vehicle`` against measured spectra; return its
     modes and the fitted input spectrum.
 
@@ -246,6 +259,10 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     settings : UpdateSettings, optional
         What is fitted and how (default :class:`UpdateSettings`: per group, no prior, the
         Sussman input spectrum, 0.3–12 Hz).
+    start_scales : dict set -> float, optional
+        Where the solver starts for the fitted sets named (e.g. a previous fit's
+        ``scales``); the others start at the nominal value. The prior stays centred on the
+        nominal vehicle.
 
     Returns
     -------
@@ -274,9 +291,12 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
         raise EstimatorValueError("fit_groups is empty; give at least one group to fit")
     fitted = np.array([split.groups.index(g) for g in fit_groups], dtype=int)
     additive = split.nominal[fitted] == 0.0
+    elastic = np.array([is_elastic_set(g) for g in fit_groups], dtype=bool)
     parameters = FittedParameters(
         split.nominal, fitted, additive,
-        None if prior_std is None else np.where(additive, settings.offset_prior_m, prior_std),
+        None if prior_std is None else np.where(
+            additive, settings.offset_prior_m,
+            np.where(elastic, max(prior_std, ELASTIC_PRIOR_STD), prior_std)),
         np.where(additive, -MAX_OFFSET_M, -np.log(MAX_SCALE)),
         np.where(additive, MAX_OFFSET_M, np.log(MAX_SCALE)))
     band = prepare_band(spectra, settings.band_hz, references=settings.references,
@@ -291,7 +311,8 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
                            parameters)
     n_v = len(fitted)
     phi_lo, phi_hi = source.bounds(speed_mps)
-    theta0 = np.concatenate([np.zeros(n_v), source.start(speed_mps)])
+    theta0 = np.concatenate([_start_theta(fit_groups, additive, start_scales),
+                             source.start(speed_mps)])
     lower = np.concatenate([parameters.lower, phi_lo])
     upper = np.concatenate([parameters.upper, phi_hi])
     start_cost = kernel.evaluate(theta0).cost
@@ -309,6 +330,9 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
         split, scales_fit, parameters, cov[:n_v, :n_v], vehicle, c,
         settings.mode_band_hz or settings.band_hz, settings.max_relative_std)
     n_b = basis.shape[1]
+    p_entries, _ = kernel.shape_entries(theta, False)
+    model_auto = (kernel.model_entries(basis, coef, p_entries)[:, band.auto_entries].real
+                  * band.scale[:, band.auto_entries])
     sussman = source.name == "sussman"
     return ModelUpdate(
         modal=modal, scales={g: float(scales_fit[i]) for i, g in enumerate(split.groups)},
@@ -321,7 +345,21 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
         references=band.references, cost=value.cost, start_cost=start_cost,
         n_evaluations=n_eval, success=stop != "evaluation budget used", message=stop,
         info={"fit_groups": tuple(fit_groups), "n_lines": int(f.size),
-              "n_entries": band.n_entries, "parameterisation": parameterisation})
+              "n_entries": band.n_entries, "parameterisation": parameterisation,
+              "vehicle": vehicle, "observation": c, "rail_observation": e,
+              "measured_auto": np.einsum("fii->fi", band.psd).real.copy(),
+              "model_auto": model_auto, "n_parameters": int(theta.size + coef.size),
+              "data_cost": float(value.data_cost)})
+
+
+def _start_theta(fit_groups, additive, start_scales) -> np.ndarray:
+    """θ of the fitted sets at ``start_scales`` (log of a scale, or the offset itself)."""
+    theta = np.zeros(len(fit_groups))
+    for j, g in enumerate(fit_groups):
+        if start_scales and g in start_scales:
+            value = float(start_scales[g])
+            theta[j] = value if additive[j] else np.log(max(value, 1e-12))
+    return theta
 
 
 def _posterior(normal_data: np.ndarray, data_cost: float, n_data: int, n_linear: int,
@@ -385,6 +423,20 @@ def _modes_with_uncertainty(split, scales, parameters, cov, vehicle, c, band_hz,
     shapes_kept = shapes[:, keep]
     shapes_kept = shapes_kept / np.maximum(np.linalg.norm(shapes_kept, axis=0, keepdims=True),
                                            1e-300)
+    kinds = _mode_kinds(vehicle, m, phi)
     return ModalEstimate(f[keep], zeta[keep], shapes_kept, f_std[keep], z_std[keep],
                          np.ones(int(keep.sum()), int), np.zeros(0), "model-update", message,
-                         unobserved_hz=f[~keep])
+                         unobserved_hz=f[~keep],
+                         kinds=tuple(k for k, kept in zip(kinds, keep, strict=True) if kept))
+
+
+def _mode_kinds(vehicle, mass: np.ndarray, phi: np.ndarray) -> tuple[str, ...]:
+    """"elastic" for modes with more than :data:`ELASTIC_ENERGY_FRACTION` of their kinetic
+    energy φᴴ M φ in elastic DOFs, "rigid" for the others."""
+    rigid = {f"{b.name}.{d}" for b in vehicle.bodies for d in b.dofs}
+    elastic = np.array([name not in rigid for name in vehicle.dof_names])
+    if not elastic.any():
+        return ("rigid",) * phi.shape[1]
+    energy = np.real(np.conj(phi) * (mass @ phi))
+    share = energy[elastic].sum(axis=0) / np.maximum(energy.sum(axis=0), 1e-300)
+    return tuple("elastic" if s > ELASTIC_ENERGY_FRACTION else "rigid" for s in share)

@@ -72,6 +72,14 @@ class ModalEstimate:
     stabilisation : Stabilisation or None
         The stabilisation diagram the modes were selected from (None for methods without one,
         such as model updating).
+    kinds : tuple of str
+        Per mode, what model-based methods know of it: ``"rigid"`` (a mode of the nominal
+        model's rigid bodies) or ``"elastic"`` (mostly in elastic DOFs, e.g. a residual
+        car-body bending the fit added: :mod:`estimators.oma.residual_dofs`); empty when the
+        method cannot tell.
+    adequacy : ModelAdequacy or None
+        The model-adequacy test of a model-based fit
+        (:func:`estimators.oma.adequacy.model_adequacy`); None for methods without one.
     """
 
     frequencies_hz: np.ndarray
@@ -87,6 +95,8 @@ class ModalEstimate:
     unobserved_hz: np.ndarray = field(default_factory=lambda: np.zeros(0))
     settings: dict = field(default_factory=dict)
     stabilisation: Stabilisation | None = None
+    kinds: tuple = ()
+    adequacy: object = None
 
     @classmethod
     def empty(cls, reason: str, *, n_channels: int, method: str,

@@ -9,9 +9,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from estimators.oma.model_update import ModelUpdate, UpdateSettings, update_model
+from estimators.oma.model_update import ModelUpdate, UpdateSettings
+from estimators.oma.residual_dofs import ResidualUpdate, update_with_residual_dofs
 from estimators.spectra import SpectralMatrix
 from railenv.measurement import Recording
+from railenv.sensors import candidate_sites
 from railenv.track import BogsjoCoherence, RationalCoherence
 
 #: Lowest frequency of the identification band (the reported modes) [Hz].
@@ -91,12 +93,24 @@ class IdentificationInputs:
             band_hz=(UPDATE_BAND_MIN_HZ, self.band_hz[1]), mode_band_hz=self.band_hz,
             n_references=p.n_references)
 
+    def observe(self, vehicle) -> tuple[np.ndarray, np.ndarray]:
+        """(C, E) of these channels on ``vehicle`` (the nominal one, or it with the residual
+        DOFs of :mod:`estimators.oma.residual_dofs`)."""
+        return candidate_sites(vehicle).observation_matrices(self.recording.channel_names)
+
+    def residual_update(self) -> ResidualUpdate:
+        """The grey-box model update of the nominal vehicle on these spectra, with the
+        residual car-body DOFs the data ask for (``processing.residual_dofs`` at most),
+        computed once and shared by every method that needs it."""
+        if "residual_update" not in self._cache:
+            self._cache["residual_update"] = update_with_residual_dofs(
+                self.spectra, self.vehicle, self.speed_mps, self.observe,
+                settings=self.update_settings(),
+                max_residual_dofs=self.processing.residual_dofs)
+        return self._cache["residual_update"]
+
     def model_update(self) -> ModelUpdate:
-        """The grey-box model update of the nominal vehicle on these spectra, computed once
-        and shared by every method that needs it (the ``model_update`` OMA method, the
-        ``source_fit`` and ``kalman`` track estimators)."""
-        if "model_update" not in self._cache:
-            self._cache["model_update"] = update_model(
-                self.spectra, self.vehicle, self.speed_mps, self.observation,
-                rail_observation=self.rail_observation, settings=self.update_settings())
-        return self._cache["model_update"]
+        """The chosen update of :meth:`residual_update` (the ``model_update`` OMA method, the
+        ``source_fit`` and ``kalman`` track estimators); its ``info["vehicle"]`` and
+        ``info["observation"]`` are the model it fitted."""
+        return self.residual_update().update

@@ -131,6 +131,10 @@ class ProcessingConfig:
     n_references : int
         Reference channels of model updating's cross-spectra (1..64): its cost grows linearly
         with the channels.
+    residual_dofs : int
+        Most generic car-body elastic DOFs (uniform-beam bending or torsion) model updating
+        adds where its model-adequacy test fails, each kept only if it lowers the BIC
+        (:mod:`estimators.oma.residual_dofs`); 0: the nominal model only.
     """
 
     spectral_method: str = "welch"
@@ -148,6 +152,7 @@ class ProcessingConfig:
     input_spectrum: str = "spline"
     coherence: str = "bogsjo"
     n_references: int = 4
+    residual_dofs: int = 2
 
     def __post_init__(self) -> None:
         for name, allowed in (("spectral_method", SPECTRAL_METHODS),
@@ -167,6 +172,7 @@ class ProcessingConfig:
         check_in_range("ProcessingConfig.decimation", self.decimation, 1, 16, integer=True)
         check_in_range("ProcessingConfig.prior_scatter", self.prior_scatter, 0.0, 1.0)
         check_in_range("ProcessingConfig.n_references", self.n_references, 1, 64, integer=True)
+        check_in_range("ProcessingConfig.residual_dofs", self.residual_dofs, 0, 3, integer=True)
         if self.track_estimator == "learned" and not self.learned_model:
             raise RailenvValueError(
                 "ProcessingConfig.track_estimator='learned' needs learned_model (the folder "

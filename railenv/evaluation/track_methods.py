@@ -37,8 +37,10 @@ def source_fit(inputs: IdentificationInputs):
 
 def kalman(inputs: IdentificationInputs):
     """The optimal linear smoother on the updated vehicle."""
-    return kalman_profile(inputs.recording, inputs.vehicle, inputs.model_update(),
-                          inputs.observation, inputs.rail_observation, inputs.coherence)
+    update = inputs.model_update()
+    return kalman_profile(inputs.recording, update.info["vehicle"], update,
+                          update.info["observation"], update.info["rail_observation"],
+                          inputs.coherence)
 
 
 class AxleBoxIntegration:

@@ -15,6 +15,9 @@ group                    what it scales
 ``secondary_stiffness``  k of the elements between the car body and a bogie frame
 ``secondary_damping``    c of those elements
 ``contact_stiffness``    k (and c) of the wheel–rail contact springs
+``elastic_mass``         modal masses of the bodies' elastic modes
+``elastic_stiffness``    their modal stiffnesses m_η ω²
+``elastic_damping``      their modal dampings 2 ζ m_η ω
 =======================  =========================================================
 
 gives M = Σ_g s_g M_g, C = Σ_g s_g C_g, K = Σ_g s_g K_g, T1 = Σ_g s_g T1_g, T2 = Σ_g s_g T2_g
@@ -25,8 +28,10 @@ from the nominal one an agent knows), and :func:`scatter_factors` draws the fact
 The same holds one level down, per *element*: every mass and inertia of a body and every
 stiffness and damping of a spring–damper is its own parameter, keyed
 ``"<body>.mass_kg"``, ``"<body>.pitch_inertia_kgm2"``, ``"<body>.roll_inertia_kgm2"``,
-``"<element>.stiffness_n_per_m"``, ``"<element>.damping_ns_per_m"``
-(:func:`parameter_keys`). :func:`scaled_parameters` scales them one by one (front and rear
+``"<element>.stiffness_n_per_m"``, ``"<element>.damping_ns_per_m"`` and, per elastic mode,
+``"<body>.<mode>.modal_mass"``, ``".modal_stiffness"``, ``".modal_damping"``
+(:func:`parameter_keys`; scaling them by s_m, s_k, s_c gives the mode m_η s_m,
+f √(s_k/s_m) and ζ s_c/√(s_k s_m)). :func:`scaled_parameters` scales them one by one (front and rear
 bogies, left and right suspensions then differ) and can move the car body's centre of mass;
 :func:`element_scatter_factors` draws one factor per key, and ``group_matrices(vehicle,
 "element")`` splits the matrices per key.
@@ -46,6 +51,9 @@ from railenv.vehicles.model import VehicleModel
 PARAMETER_GROUPS = ("body_mass", "bogie_mass", "wheel_mass", "primary_stiffness",
                     "primary_damping", "secondary_stiffness", "secondary_damping",
                     "contact_stiffness")
+#: Groups of the bodies' elastic modes (present only in flexible models; never scattered by
+#: :func:`scatter_factors`, whose draws stay those of the rigid groups).
+ELASTIC_GROUPS = ("elastic_mass", "elastic_stiffness", "elastic_damping")
 #: Scale factors are drawn as 1 + σ·N(0, 1) and clipped below at this value.
 MIN_SCALE = 0.2
 
@@ -83,13 +91,14 @@ def present_groups(vehicle: VehicleModel) -> tuple[str, ...]:
             found.add(k_group)
         if e.damping_ns_per_m:
             found.add(c_group)
-    return tuple(g for g in PARAMETER_GROUPS if g in found)
+    found.update(key_group(vehicle, k) for k in _elastic_keys(vehicle))
+    return tuple(g for g in PARAMETER_GROUPS + ELASTIC_GROUPS if g in found)
 
 
 def _check_factors(vehicle: VehicleModel, factors: dict) -> dict[str, float]:
     if not isinstance(factors, dict):
         raise RailenvTypeError(f"factors must be a dict group -> scale, got {type(factors)}")
-    check_known_names("parameter group", list(factors), PARAMETER_GROUPS)
+    check_known_names("parameter group", list(factors), PARAMETER_GROUPS + ELASTIC_GROUPS)
     out = {}
     for group, value in factors.items():
         value = float(value)
@@ -103,6 +112,33 @@ def _check_factors(vehicle: VehicleModel, factors: dict) -> dict[str, float]:
 PARAMETER_KINDS = ("group", "element")
 _BODY_FIELDS = ("mass_kg", "pitch_inertia_kgm2", "roll_inertia_kgm2")
 _ELEMENT_FIELDS = ("stiffness_n_per_m", "damping_ns_per_m")
+_ELASTIC_FIELDS = {"modal_mass": "elastic_mass", "modal_stiffness": "elastic_stiffness",
+                   "modal_damping": "elastic_damping"}
+
+
+def is_elastic_set(name: str) -> bool:
+    """True for an elastic group or an elastic mode's parameter key."""
+    return name in ELASTIC_GROUPS or name.rsplit(".", 1)[-1] in _ELASTIC_FIELDS
+
+
+def _elastic_keys(vehicle: VehicleModel) -> list[str]:
+    return [f"{b.name}.{m.name}.{f}" for b in vehicle.bodies for m in b.elastic_modes
+            for f in _ELASTIC_FIELDS if f != "modal_damping" or m.damping_ratio > 0]
+
+
+def _scaled_mode(mode, body_name: str, factors: dict):
+    """An elastic mode with its modal mass, stiffness and damping scaled."""
+    s_m, s_k, s_c = (float(factors.get(f"{body_name}.{mode.name}.{f}", 1.0))
+                     for f in _ELASTIC_FIELDS)
+    if s_m == s_k == s_c == 1.0:
+        return mode
+    zeta = mode.damping_ratio * s_c / np.sqrt(s_k * s_m)
+    if zeta >= 1.0:
+        raise RailenvValueError(
+            f"{body_name}.{mode.name}: scaled damping ratio {zeta:.3g} >= 1 (factors m {s_m:g}, "
+            f"k {s_k:g}, c {s_c:g}); an elastic mode must stay underdamped")
+    return replace(mode, modal_mass=mode.modal_mass * s_m,
+                   frequency_hz=mode.frequency_hz * np.sqrt(s_k / s_m), damping_ratio=zeta)
 
 
 def parameter_keys(vehicle: VehicleModel) -> tuple[str, ...]:
@@ -112,12 +148,14 @@ def parameter_keys(vehicle: VehicleModel) -> tuple[str, ...]:
             if getattr(b, f) is not None]
     keys += [f"{e.name}.{f}" for e in vehicle.elements for f in _ELEMENT_FIELDS
              if getattr(e, f)]
-    return tuple(keys)
+    return tuple(keys + _elastic_keys(vehicle))
 
 
 def key_group(vehicle: VehicleModel, key: str) -> str:
     """The parameter group (:data:`PARAMETER_GROUPS`) of one parameter key."""
     name, field_name = key.rsplit(".", 1)
+    if field_name in _ELASTIC_FIELDS:
+        return _ELASTIC_FIELDS[field_name]
     if field_name in _BODY_FIELDS:
         return body_group(vehicle, name)
     element = next(e for e in vehicle.elements if e.name == name)
@@ -151,6 +189,9 @@ def scaled_parameters(vehicle: VehicleModel, factors: dict[str, float], *,
                   for f in _BODY_FIELDS if getattr(b, f) is not None}
         if b.name == "body":
             scaled.update(x_m=b.x_m + dx, y_m=b.y_m + dy)
+        if b.elastic_modes:
+            scaled["elastic_modes"] = tuple(_scaled_mode(m, b.name, factors)
+                                            for m in b.elastic_modes)
         return replace(b, **scaled)
 
     def element(e):

@@ -1,0 +1,298 @@
+"""Residual elastic DOFs: grey-box updating that grows the model where the data say it fails.
+
+The nominal model an analyst has is rigid; a real car body bends (first vertical bending
+6–15 Hz) and twists. Left out, that resonance pulls the rigid model's bogie and body modes
+towards it. :func:`update_with_residual_dofs` therefore
+
+1. updates the nominal model (:func:`estimators.oma.update_model`) and tests it
+   (:func:`estimators.oma.adequacy.model_adequacy`);
+2. while the test fails, gives the car body one more *generic* elastic DOF — the free–free
+   mode of a *uniform* beam of the body's mass and length, bending or torsion, started at the
+   frequency of the strongest unexplained excess — and refits everything, the DOF's modal
+   mass, stiffness and damping included, from the previous fit;
+3. keeps the model with the smallest Bayesian information criterion
+
+       BIC = χ²/κ + p ln(n/κ),
+
+   χ² the weighted data cost (unit-variance residuals under the model), n the number of
+   real residuals, p the parameters and κ the Welch line-correlation factor (neighbouring
+   lines are not independent).
+
+Nothing of the true body is used: not its shapes, frequencies or mass distribution. The
+generic uniform-beam shape is all the estimator assumes; the true one differs (end masses,
+door cut-outs, bolted equipment), which is what the fitted modal mass absorbs.
+
+Where a new DOF starts: at the peak of the measured auto-spectra of the region's channels
+within ±:data:`PEAK_SEARCH_FRACTION` of the region's strongest line (the misfit's own peak is
+pulled off the resonance by the rigid modes the fit moved towards it). Which kind, bending or
+torsion: the one whose shape at the car-body channels best matches (MAC) the dominant
+singular vector of the measured spectral matrix there — a car body's torsion moves its left
+and right sides in opposite phase, bending in phase.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimators.errors import EstimatorValueError
+from estimators.oma.adequacy import (
+    ModelAdequacy,
+    effective_averages,
+    model_adequacy,
+    window_correlation_factor,
+)
+from estimators.oma.model_update import ModelUpdate, UpdateSettings, update_model
+from estimators.spectra import SpectralMatrix
+from railenv.vehicles.flexible import uniform_body_modes, with_flexible_body
+from railenv.vehicles.presets import BODY_OVERHANG_M
+
+#: Most residual DOFs added to the car body.
+MAX_RESIDUAL_DOFS = 2
+#: Damping ratio a new residual DOF starts from.
+START_DAMPING_RATIO = 0.02
+#: Lowest frequency a residual DOF is started at [Hz] (below it the misfit is the rigid
+#: suspension's, and no car body bends there).
+MIN_RESIDUAL_HZ = 4.0
+#: The body that receives the DOFs.
+BODY = "body"
+#: A new DOF starts at the measured peak within this fraction of the misfit's frequency.
+PEAK_SEARCH_FRACTION = 0.08
+#: Solver budget of each refit with one more DOF (function evaluations).
+REFIT_EVALUATIONS = 20
+#: Budget of the nominal model's first fit: enough to converge on a truth the model
+#: explains (5–8 evaluations measured); when its test then passes it goes on to the full
+#: budget, when it fails the residual DOFs start from there.
+SCREEN_EVALUATIONS = 10
+#: A new DOF whose generic start raises the cost is also tried with this many times the
+#: uniform beam's modal mass (a weaker mode); the solver starts from the better of the two.
+HEAVY_START = 4.0
+
+
+@dataclass(frozen=True, eq=False)
+class ResidualUpdate:
+    """Result of :func:`update_with_residual_dofs`.
+
+    Attributes
+    ----------
+    update : ModelUpdate
+        The chosen model's update (its ``modal`` estimate, with ``kinds`` "residual" for the
+        modes mostly in the added DOFs, and ``adequacy``).
+    adequacy : ModelAdequacy
+        The chosen model's test.
+    residual_dofs : tuple of (str, float)
+        (kind, start frequency [Hz]) of the DOFs the chosen model has.
+    candidates : tuple of dict
+        Every model tried: its DOFs, BIC, data cost, adequacy statistic and evaluations.
+    nominal_adequacy : ModelAdequacy
+        The test of the nominal (rigid) model's update.
+    """
+
+    update: ModelUpdate
+    adequacy: ModelAdequacy
+    residual_dofs: tuple
+    candidates: tuple
+    nominal_adequacy: ModelAdequacy
+
+
+def body_length_m(vehicle) -> float:
+    """Length of the car body [m]: the span of the axles plus the sites' overhang at each end
+    (what the preset bodies are built with)."""
+    x = [c.x_m for c in vehicle.contacts]
+    return float(max(x) - min(x) + 2 * BODY_OVERHANG_M)
+
+
+def generic_body_modes(vehicle, dofs) -> tuple:
+    """Uniform-beam elastic modes of the car body for ``dofs``, a sequence of (kind, f_hz)
+    with kind "bending" or "torsion" (at most one torsion)."""
+    body = vehicle.body(BODY)
+    bending = tuple(sorted(f for kind, f in dofs if kind == "bending"))
+    torsion = [f for kind, f in dofs if kind == "torsion"]
+    if len(torsion) > 1:
+        raise EstimatorValueError(f"dofs={dofs!r}: at most one torsion DOF")
+    return uniform_body_modes(body, body_length_m(vehicle), bending_hz=bending,
+                              torsion_hz=torsion[0] if torsion else None,
+                              damping_ratio=START_DAMPING_RATIO, n_elements=40)
+
+
+def adequacy_of(update: ModelUpdate, spectra: SpectralMatrix) -> ModelAdequacy:
+    """:func:`model_adequacy` of an update's auto-spectra against the measured ones."""
+    overlap = (spectra.noverlap or 0) / max(spectra.nperseg or 1, 1)
+    nu = effective_averages(max(int(spectra.n_averages), 2), overlap)
+    return model_adequacy(update.input_f_hz, update.info["measured_auto"],
+                          update.info["model_auto"], nu)
+
+
+def information_criterion(update: ModelUpdate) -> float:
+    """BIC = χ²/κ + p ln(n/κ) of an update (module docstring)."""
+    kappa = window_correlation_factor(3)
+    n = 2 * update.info["n_lines"] * update.info["n_entries"] / kappa
+    return float(update.info["data_cost"] / kappa + update.info["n_parameters"] * np.log(n))
+
+
+def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float, observe, *,
+                              settings: UpdateSettings | None = None,
+                              max_residual_dofs: int = MAX_RESIDUAL_DOFS) -> ResidualUpdate:
+    """Model updating with residual elastic DOFs chosen from the data (module docstring).
+
+    Parameters
+    ----------
+    spectra : SpectralMatrix
+    vehicle : VehicleModel
+        The nominal (rigid) vehicle.
+    speed_mps : float
+    observe : callable vehicle -> (C, E)
+        The channels' observation matrices on a vehicle (the nominal one, or it with
+        residual DOFs): ``lambda v: candidate_sites(v).observation_matrices(names)``.
+    settings : UpdateSettings, optional
+    max_residual_dofs : int
+        0 gives the plain update (and its test).
+
+    Returns
+    -------
+    ResidualUpdate
+    """
+    settings = UpdateSettings() if settings is None else settings
+    if not (isinstance(max_residual_dofs, int) and 0 <= max_residual_dofs <= 3):
+        raise EstimatorValueError(
+            f"max_residual_dofs={max_residual_dofs!r} must be an integer in 0..3")
+    c, e = observe(vehicle)
+    screen = min(settings.max_nfev, SCREEN_EVALUATIONS) if max_residual_dofs else \
+        settings.max_nfev
+    best = update_model(spectra, vehicle, speed_mps, c, rail_observation=e,
+                        settings=dataclasses.replace(settings, max_nfev=screen))
+    best_test = adequacy_of(best, spectra)
+    if best_test.adequate and not best.success and screen < settings.max_nfev:
+        best = update_model(spectra, vehicle, speed_mps, c, rail_observation=e,
+                            settings=dataclasses.replace(
+                                settings, max_nfev=settings.max_nfev - screen),
+                            start_scales=_start_scales(best))
+        best_test = adequacy_of(best, spectra)
+    nominal_test = best_test
+    best_bic = information_criterion(best)
+    dofs: tuple = ()
+    candidates = [_row(dofs, best, best_bic, best_test)]
+    current, current_test = best, best_test
+    can_twist = "roll" in vehicle.body(BODY).dofs
+    for _ in range(max_residual_dofs):
+        if current_test.adequate:
+            break
+        region, f_start = _next_region(current_test, dofs, spectra)
+        if region is None:
+            break
+        kinds = ["bending"] + (["torsion"] if can_twist and
+                               not any(k == "torsion" for k, _ in dofs) else [])
+        trial = _refit(spectra, vehicle, speed_mps, observe, settings, current, dofs,
+                       region, f_start, kinds)
+        if trial is None:
+            break
+        dofs_new, update = trial
+        test = adequacy_of(update, spectra)
+        bic = information_criterion(update)
+        candidates.append(_row(dofs_new, update, bic, test))
+        if not bic < best_bic:
+            break
+        best, best_test, best_bic, dofs = update, test, bic, dofs_new
+        current, current_test = update, test
+    modal = dataclasses.replace(best.modal, adequacy=best_test)
+    best = dataclasses.replace(best, modal=modal)
+    return ResidualUpdate(best, best_test, dofs, tuple(candidates), nominal_test)
+
+
+def _row(dofs, update: ModelUpdate, bic: float, test: ModelAdequacy) -> dict:
+    return {"residual_dofs": tuple(dofs), "bic": bic, "data_cost": update.info["data_cost"],
+            "adequacy": test.statistic, "n_evaluations": update.n_evaluations}
+
+
+def _next_region(test: ModelAdequacy, dofs, spectra):
+    """(region, start frequency) of the strongest region of excess power above
+    :data:`MIN_RESIDUAL_HZ` whose start (:func:`_start_frequency`) is not within 5 % of a
+    residual DOF's; (None, nan) when there is none."""
+    for region in test.regions:
+        if region.z <= 0 or region.f_hz < MIN_RESIDUAL_HZ:
+            continue
+        f_start = _start_frequency(spectra, region)
+        if all(abs(f_start - f) > 0.05 * f for _, f in dofs):
+            return region, f_start
+    return None, float("nan")
+
+
+def _start_scales(previous: ModelUpdate) -> dict:
+    return {k: v for k, v in previous.scales.items() if k in previous.info["fit_groups"]}
+
+
+def _start_frequency(spectra: SpectralMatrix, region) -> float:
+    """The peak of the region's channels' summed normalised auto-spectra within
+    ±PEAK_SEARCH_FRACTION of its strongest line [Hz]."""
+    f = spectra.f_hz
+    near = np.flatnonzero(np.abs(f - region.f_hz) <= PEAK_SEARCH_FRACTION * region.f_hz)
+    if near.size == 0:
+        return float(region.f_hz)
+    auto = np.real(np.einsum("fii->fi", spectra.S[near]))[:, list(region.channels)]
+    total = np.sum(auto / np.maximum(auto.mean(axis=0, keepdims=True), 1e-300), axis=1)
+    return float(f[near[int(np.argmax(total))]])
+
+
+def _dominant_shape(spectra: SpectralMatrix, f_hz: float, channels: np.ndarray) -> np.ndarray:
+    """First singular vector of the measured spectral matrix of ``channels`` at ``f_hz``."""
+    line = int(np.argmin(np.abs(spectra.f_hz - f_hz)))
+    block = spectra.S[line][np.ix_(channels, channels)]
+    u, _, _ = np.linalg.svd(block)
+    return u[:, 0]
+
+
+def _mac(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(np.vdot(a, b)) ** 2 / max(np.vdot(a, a).real * np.vdot(b, b).real,
+                                                    1e-300))
+
+
+def _refit(spectra, vehicle, speed_mps, observe, settings, previous, dofs, region, f_start,
+           kinds):
+    """(dofs, refitted update) with one more DOF of the kind that matches the measured shape
+    (module docstring), started at ``f_start``; None when none can be built."""
+    options = []
+    for kind in kinds:
+        dofs_new = (*dofs, (kind, f_start))
+        try:
+            flexible = with_flexible_body(vehicle, generic_body_modes(vehicle, dofs_new), BODY)
+        except ValueError:
+            continue
+        c, e = observe(flexible)
+        column = c[:, flexible.dof_names.index(f"{BODY}.{kind}"
+                                               f"{sum(k == kind for k, _ in dofs_new)}")]
+        on_body = np.flatnonzero(np.abs(column) > 1e-9)
+        if on_body.size < 2:
+            mac = 0.0
+        else:
+            mac = _mac(column[on_body], _dominant_shape(spectra, f_start, on_body))
+        options.append((mac, dofs_new, flexible, c, e))
+    if not options:
+        return None
+    _, dofs_new, flexible, c, e = max(options, key=lambda o: o[0])
+    start = _start_scales(previous)
+    mass_key = _mass_set(flexible, dofs_new, settings)
+    probes = []
+    for factor in (1.0, HEAVY_START):
+        trial_start = {**start, mass_key: factor}
+        probe = update_model(spectra, flexible, speed_mps, c, rail_observation=e,
+                             settings=dataclasses.replace(settings, max_nfev=1),
+                             start_scales=trial_start)
+        probes.append((probe.info["data_cost"], factor, trial_start))
+        if probe.info["data_cost"] < previous.info["data_cost"]:
+            break
+    _, _, trial_start = min(probes, key=lambda p: p[0])
+    update = update_model(spectra, flexible, speed_mps, c, rail_observation=e,
+                          settings=dataclasses.replace(
+                              settings, max_nfev=min(settings.max_nfev, REFIT_EVALUATIONS)),
+                          start_scales=trial_start)
+    return dofs_new, update
+
+
+def _mass_set(flexible, dofs, settings) -> str:
+    """The fitted set holding the newest residual DOF's modal mass."""
+    if settings.parameterisation == "group":
+        return "elastic_mass"
+    kind = dofs[-1][0]
+    return f"{BODY}.{kind}{sum(k == kind for k, _ in dofs)}.modal_mass"
