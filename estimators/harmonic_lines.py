@@ -93,26 +93,32 @@ def _segment_length(fs_hz: float, n_samples: int) -> int:
     return max(64, min(n, 2 ** int(np.floor(np.log2(max(n_samples // 4, 64))))))
 
 
-def narrow_band_statistics(x: np.ndarray, fs_hz: float, f_hz: float, half_band_hz: float
-                           ) -> tuple[float, float]:
-    """(kurtosis E[y⁴]/E[y²]², envelope spread) of ``x`` (1-D) band-passed to
-    f ± ``half_band_hz`` (an ideal FFT mask).
+#: Samples of the narrow band's envelope (it varies on the scale 1/(band width): a few
+#: hundred samples over the record are plenty).
+ENVELOPE_SAMPLES = 256
 
-    The envelope spread is the interquartile range of the analytic signal's envelope |a|
-    over its median: 0 for a sinusoid, 0.77 for Gaussian noise (Rayleigh |a|); unlike the
-    kurtosis, a few spikes (a faulty sensor) do not move it."""
-    n = x.size
-    spectrum = np.fft.fft(x - x.mean())
-    f = np.fft.fftfreq(n, 1.0 / fs_hz)
-    analytic = np.where((f > 0) & (np.abs(f - f_hz) <= half_band_hz), 2.0 * spectrum, 0.0)
-    a = np.fft.ifft(analytic)
-    y = a.real
-    power = np.mean(y**2)
-    if not power > 0:
+
+def narrow_band_statistics(spectrum: np.ndarray, f_bins_hz: np.ndarray, f_hz: float,
+                           half_band_hz: float) -> tuple[float, float]:
+    """(kurtosis, envelope spread) of a signal band-passed to f ± ``half_band_hz``, from its
+    one-sided FFT ``spectrum`` (bins at ``f_bins_hz``, an ideal mask).
+
+    With the band's analytic signal a(t) (the bins shifted to base band), the band-passed
+    signal's kurtosis is (3/2) E|a|⁴ / (E|a|²)² — 3/2 for a sinusoid, 3 for Gaussian
+    noise. The envelope spread is the interquartile range of |a| over its median: 0 for a
+    sinusoid, 0.77 for Gaussian noise (Rayleigh |a|); unlike the kurtosis, a few spikes (a
+    faulty sensor) do not move it."""
+    band = np.abs(f_bins_hz - f_hz) <= half_band_hz
+    if not band.any():
+        return float("nan"), float("nan")
+    a = np.fft.ifft(spectrum[band], n=max(ENVELOPE_SAMPLES, int(band.sum())))
+    power = np.abs(a) ** 2
+    if not power.mean() > 0:
         return float("nan"), float("nan")
     envelope = np.abs(a)
     q1, median, q3 = np.percentile(envelope, (25, 50, 75))
-    return float(np.mean(y**4) / power**2), float((q3 - q1) / max(median, 1e-300))
+    return (float(1.5 * np.mean(power**2) / np.mean(power) ** 2),
+            float((q3 - q1) / max(median, 1e-300)))
 
 
 def find_harmonic_lines(data: np.ndarray, fs_hz: float, speed_mps: float, *,
@@ -158,6 +164,9 @@ def find_harmonic_lines(data: np.ndarray, fs_hz: float, speed_mps: float, *,
     ratio = p / np.maximum(background, 1e-300)
     found: dict[int, list] = {}
     inside = np.flatnonzero((f >= lo) & (f <= hi))
+    spectrum = np.fft.rfft(x - x.mean(axis=0), axis=0)
+    f_bins = np.fft.rfftfreq(x.shape[0], 1.0 / fs_hz)
+    half_band = max(KURTOSIS_HALF_BAND_HZ, 2.0 * fs_hz / x.shape[0])
     for ch in range(x.shape[1]):
         r = ratio[:, ch]
         peaks = inside[(r[inside] > MIN_PEAK_RATIO)
@@ -166,9 +175,8 @@ def find_harmonic_lines(data: np.ndarray, fs_hz: float, speed_mps: float, *,
         for k in peaks:
             if not _narrow(p[:, ch] - background[:, ch], k):
                 continue
-            kurt, spread = narrow_band_statistics(
-                x[:, ch], fs_hz, _refined(f, p[:, ch], k),
-                max(KURTOSIS_HALF_BAND_HZ, 2.0 * fs_hz / x.shape[0]))
+            kurt, spread = narrow_band_statistics(spectrum[:, ch], f_bins,
+                                                  _refined(f, p[:, ch], k), half_band)
             if not spread < MAX_ENVELOPE_SPREAD:
                 continue
             excess = max(float(np.sum(p[k - 2:k + 3, ch] - background[k - 2:k + 3, ch])), 0.0)

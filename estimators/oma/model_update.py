@@ -42,6 +42,7 @@ the wheels and the contact springs (the last two act far above the suspension ba
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -268,6 +269,72 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     -------
     ModelUpdate
     """
+    problem = _problem(spectra, vehicle, speed_mps, observation, rail_observation, settings,
+                       start_scales)
+    settings, split, fit_groups, parameters, band, c, e, source, kernel, theta0, lower, \
+        upper = problem
+    parameterisation, prior_std = settings.parameterisation, settings.prior_scatter
+    fitted, f, n_v = parameters.fitted, band.f_hz, parameters.fitted.size
+    initial = kernel.evaluate(theta0, derivatives=True)
+    start_cost = initial.cost
+    theta, value, n_eval, stop = levenberg_marquardt(kernel, theta0, lower, upper,
+                                                     max_evaluations=settings.max_nfev,
+                                                     initial=initial)
+    coef, basis = value.coef, value.basis
+    n_data = band.n_entries * f.size * 2
+    cov, theta_std = _posterior(value.normal, value.data_cost, n_data, coef.size,
+                                parameters.prior_std)
+    scales_fit = kernel.scales(theta)
+    unobserved = () if prior_std is None else tuple(
+        g for j, g in enumerate(fit_groups)
+        if theta_std[j] > OBSERVED_FRACTION * parameters.prior_std[j])
+    modal = _modes_with_uncertainty(
+        split, scales_fit, parameters, cov[:n_v, :n_v], vehicle, c,
+        settings.mode_band_hz or settings.band_hz, settings.max_relative_std)
+    n_b = basis.shape[1]
+    p_entries, _ = kernel.shape_entries(theta, False)
+    model_auto = (kernel.model_entries(basis, coef, p_entries)[:, band.auto_entries].real
+                  * band.scale[:, band.auto_entries])
+    sussman = source.name == "sussman"
+    return ModelUpdate(
+        modal=modal, scales={g: float(scales_fit[i]) for i, g in enumerate(split.groups)},
+        scale_std={g: float(parameters.chain(theta[:n_v])[j] * theta_std[j])
+                   for j, g in enumerate(fit_groups)},
+        unobserved_parameters=unobserved, input_f_hz=f.copy(),
+        input_psd=basis @ coef[:n_b], input_spectrum=source.name,
+        source_f0_hz=float(np.exp(theta[n_v])) if sussman else np.nan,
+        source_level=float(coef[0]) if sussman else np.nan, noise_floor=coef[n_b:].copy(),
+        references=band.references, cost=value.cost, start_cost=start_cost,
+        n_evaluations=n_eval, success=stop != "evaluation budget used", message=stop,
+        info={"fit_groups": tuple(fit_groups), "n_lines": int(f.size),
+              "n_entries": band.n_entries, "parameterisation": parameterisation,
+              "vehicle": vehicle, "observation": c, "rail_observation": e,
+              "measured_auto": np.einsum("fii->fi", band.psd).real.copy(),
+              "model_auto": model_auto, "n_parameters": int(theta.size + coef.size),
+              "data_cost": float(value.data_cost)})
+
+
+class FitProblem(NamedTuple):
+    """What one update solves: the checked settings, the split, the fitted sets and
+    parameters, the band, C and E, the input model, the kernel, and θ₀ with its bounds."""
+
+    settings: UpdateSettings
+    split: object
+    fit_groups: tuple
+    parameters: FittedParameters
+    band: object
+    c: np.ndarray
+    e: np.ndarray
+    source: object
+    kernel: SpectrumModel
+    theta0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def _problem(spectra, vehicle, speed_mps, observation, rail_observation, settings,
+             start_scales) -> FitProblem:
+    """The :class:`FitProblem` of one update (arguments as :func:`update_model`)."""
     if not isinstance(spectra, SpectralMatrix):
         raise EstimatorValueError(
             f"spectra must be an estimators.spectra.SpectralMatrix, got {type(spectra).__name__}")
@@ -309,47 +376,24 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     kernel = SpectrumModel(band, VehicleResponse(split, fitted, c, e, f, settings.quantity),
                            input_structure(vehicle, settings.coherence, speed_mps, f), source,
                            parameters)
-    n_v = len(fitted)
     phi_lo, phi_hi = source.bounds(speed_mps)
     theta0 = np.concatenate([_start_theta(fit_groups, additive, start_scales),
                              source.start(speed_mps)])
     lower = np.concatenate([parameters.lower, phi_lo])
     upper = np.concatenate([parameters.upper, phi_hi])
-    start_cost = kernel.evaluate(theta0).cost
-    theta, value, n_eval, stop = levenberg_marquardt(kernel, theta0, lower, upper,
-                                                     max_evaluations=settings.max_nfev)
-    coef, basis = value.coef, value.basis
-    n_data = band.n_entries * f.size * 2
-    cov, theta_std = _posterior(value.normal, value.data_cost, n_data, coef.size,
-                                parameters.prior_std)
-    scales_fit = kernel.scales(theta)
-    unobserved = () if prior_std is None else tuple(
-        g for j, g in enumerate(fit_groups)
-        if theta_std[j] > OBSERVED_FRACTION * parameters.prior_std[j])
-    modal = _modes_with_uncertainty(
-        split, scales_fit, parameters, cov[:n_v, :n_v], vehicle, c,
-        settings.mode_band_hz or settings.band_hz, settings.max_relative_std)
-    n_b = basis.shape[1]
-    p_entries, _ = kernel.shape_entries(theta, False)
-    model_auto = (kernel.model_entries(basis, coef, p_entries)[:, band.auto_entries].real
-                  * band.scale[:, band.auto_entries])
-    sussman = source.name == "sussman"
-    return ModelUpdate(
-        modal=modal, scales={g: float(scales_fit[i]) for i, g in enumerate(split.groups)},
-        scale_std={g: float(parameters.chain(theta[:n_v])[j] * theta_std[j])
-                   for j, g in enumerate(fit_groups)},
-        unobserved_parameters=unobserved, input_f_hz=f.copy(),
-        input_psd=basis @ coef[:n_b], input_spectrum=source.name,
-        source_f0_hz=float(np.exp(theta[n_v])) if sussman else np.nan,
-        source_level=float(coef[0]) if sussman else np.nan, noise_floor=coef[n_b:].copy(),
-        references=band.references, cost=value.cost, start_cost=start_cost,
-        n_evaluations=n_eval, success=stop != "evaluation budget used", message=stop,
-        info={"fit_groups": tuple(fit_groups), "n_lines": int(f.size),
-              "n_entries": band.n_entries, "parameterisation": parameterisation,
-              "vehicle": vehicle, "observation": c, "rail_observation": e,
-              "measured_auto": np.einsum("fii->fi", band.psd).real.copy(),
-              "model_auto": model_auto, "n_parameters": int(theta.size + coef.size),
-              "data_cost": float(value.data_cost)})
+    return FitProblem(settings, split, tuple(fit_groups), parameters, band, c, e, source,
+                      kernel, theta0, lower, upper)
+
+
+def start_data_cost(spectra: SpectralMatrix, vehicle, speed_mps: float,
+                    observation: np.ndarray, *, rail_observation: np.ndarray | None = None,
+                    settings: UpdateSettings | None = None,
+                    start_scales: dict | None = None) -> float:
+    """The data cost :func:`update_model` would start from (one evaluation, no solve):
+    arguments as there."""
+    problem = _problem(spectra, vehicle, speed_mps, observation, rail_observation, settings,
+                       start_scales)
+    return float(problem.kernel.evaluate(problem.theta0).data_cost)
 
 
 def _start_theta(fit_groups, additive, start_scales) -> np.ndarray:

@@ -44,7 +44,12 @@ from estimators.oma.adequacy import (
     model_adequacy,
     window_correlation_factor,
 )
-from estimators.oma.model_update import ModelUpdate, UpdateSettings, update_model
+from estimators.oma.model_update import (
+    ModelUpdate,
+    UpdateSettings,
+    start_data_cost,
+    update_model,
+)
 from estimators.spectra import SpectralMatrix
 from railenv.vehicles.flexible import uniform_body_modes, with_flexible_body
 from railenv.vehicles.presets import BODY_OVERHANG_M
@@ -61,13 +66,16 @@ BODY = "body"
 #: A new DOF starts at the measured peak within this fraction of the misfit's frequency.
 PEAK_SEARCH_FRACTION = 0.08
 #: Solver budget of each refit with one more DOF (function evaluations).
-REFIT_EVALUATIONS = 20
+REFIT_EVALUATIONS = 12
 #: Budget of the nominal model's first fit: enough to converge on a truth the model
 #: explains (5–8 evaluations measured); when its test then passes it goes on to the full
 #: budget, when it fails the residual DOFs start from there.
-SCREEN_EVALUATIONS = 10
+SCREEN_EVALUATIONS = 6
 #: A new DOF whose generic start raises the cost is also tried with this many times the
 #: uniform beam's modal mass (a weaker mode); the solver starts from the better of the two.
+#: The first DOF is refitted from there in any case (the rigid fit it starts from is biased
+#: by the very resonance it adds); a further one only when its start already lowers the
+#: cost.
 HEAVY_START = 4.0
 
 
@@ -134,7 +142,8 @@ def information_criterion(update: ModelUpdate) -> float:
 
 def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float, observe, *,
                               settings: UpdateSettings | None = None,
-                              max_residual_dofs: int = MAX_RESIDUAL_DOFS) -> ResidualUpdate:
+                              max_residual_dofs: int = MAX_RESIDUAL_DOFS,
+                              channel_names=None) -> ResidualUpdate:
     """Model updating with residual elastic DOFs chosen from the data (module docstring).
 
     Parameters
@@ -149,6 +158,8 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
     settings : UpdateSettings, optional
     max_residual_dofs : int
         0 gives the plain update (and its test).
+    channel_names : sequence of str, optional
+        Names of the channels, for the messages.
 
     Returns
     -------
@@ -196,9 +207,32 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
             break
         best, best_test, best_bic, dofs = update, test, bic, dofs_new
         current, current_test = update, test
-    modal = dataclasses.replace(best.modal, adequacy=best_test)
+    modal = dataclasses.replace(best.modal, adequacy=best_test, settings={
+        **best.modal.settings, "nominal_adequacy": nominal_test,
+        "residual_dofs": tuple(dofs)}, message=_join(best.modal.message, adequacy_message(
+            nominal_test, best_test, best.modal, channel_names)))
     best = dataclasses.replace(best, modal=modal)
     return ResidualUpdate(best, best_test, dofs, tuple(candidates), nominal_test)
+
+
+def adequacy_message(nominal: ModelAdequacy, final: ModelAdequacy, modal, channel_names
+                     ) -> str:
+    """What the tests found: "" when the nominal model explains the data; otherwise its
+    misfit, the residual modes added and what is still unexplained."""
+    if nominal.adequate:
+        return ""
+    out = "nominal " + nominal.message(channel_names)
+    added = [f"{f:.3g} Hz" for f, k in zip(modal.frequencies_hz, modal.kinds, strict=True)
+             if k == "elastic"]
+    if added:
+        out += f"; residual car-body modes identified at {', '.join(added)}"
+    if not final.adequate:
+        out += "; still " + final.message(channel_names)
+    return out
+
+
+def _join(*parts: str) -> str:
+    return "; ".join(p for p in parts if p)
 
 
 def _row(dofs, update: ModelUpdate, bic: float, test: ModelAdequacy) -> dict:
@@ -276,13 +310,14 @@ def _refit(spectra, vehicle, speed_mps, observe, settings, previous, dofs, regio
     probes = []
     for factor in (1.0, HEAVY_START):
         trial_start = {**start, mass_key: factor}
-        probe = update_model(spectra, flexible, speed_mps, c, rail_observation=e,
-                             settings=dataclasses.replace(settings, max_nfev=1),
-                             start_scales=trial_start)
-        probes.append((probe.info["data_cost"], factor, trial_start))
-        if probe.info["data_cost"] < previous.info["data_cost"]:
+        cost = start_data_cost(spectra, flexible, speed_mps, c, rail_observation=e,
+                               settings=settings, start_scales=trial_start)
+        probes.append((cost, factor, trial_start))
+        if cost < previous.info["data_cost"]:
             break
-    _, _, trial_start = min(probes, key=lambda p: p[0])
+    best_probe, _, trial_start = min(probes, key=lambda p: p[0])
+    if dofs and not best_probe < previous.info["data_cost"]:
+        return None  # a further DOF must improve the fit from its start: it is a refinement
     update = update_model(spectra, flexible, speed_mps, c, rail_observation=e,
                           settings=dataclasses.replace(
                               settings, max_nfev=min(settings.max_nfev, REFIT_EVALUATIONS)),

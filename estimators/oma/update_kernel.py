@@ -243,12 +243,15 @@ class SpectrumModel:
 
 def levenberg_marquardt(kernel: SpectrumModel, theta0: np.ndarray, lower: np.ndarray,
                         upper: np.ndarray, *, max_evaluations: int = 40,
-                        ftol: float = 1e-6) -> tuple[np.ndarray, KernelValue, int, str]:
+                        ftol: float = 1e-6, initial: KernelValue | None = None
+                        ) -> tuple[np.ndarray, KernelValue, int, str]:
     """Minimise ``kernel``'s cost within [lower, upper] by Levenberg–Marquardt on the normal
-    equations (steps clipped to the bounds; Marquardt's diagonal scaling). Returns (θ, value
-    with derivatives at θ, evaluations, why it stopped)."""
+    equations (steps clipped to the bounds; Marquardt's diagonal scaling). ``initial``: the
+    value with derivatives at θ₀ when the caller has it (θ₀ within the bounds). Returns (θ,
+    value with derivatives at θ, evaluations, why it stopped)."""
     theta = np.clip(np.asarray(theta0, dtype=float), lower, upper)
-    value = kernel.evaluate(theta, derivatives=True)
+    value = initial if initial is not None and np.array_equal(theta, theta0) else \
+        kernel.evaluate(theta, derivatives=True)
     n_eval, damping = 1, 1e-3
     prior = kernel.prior_normal()
     while n_eval < max_evaluations:

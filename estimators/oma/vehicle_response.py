@@ -147,9 +147,11 @@ class TransferDerivative:
         """Sum an array over factor columns (axis 0, length R) into parameters (n_fitted)."""
         if self.one_to_one:
             return per_column
-        out = np.zeros((self.n_fitted, *per_column.shape[1:]), per_column.dtype)
-        np.add.at(out, self.owners, per_column)
-        return out
+        # a 0/1 owner matrix product (BLAS) instead of an unbuffered np.add.at scatter
+        owner = np.zeros((self.n_fitted, self.owners.size))
+        owner[self.owners, np.arange(self.owners.size)] = 1.0
+        flat = per_column.reshape(per_column.shape[0], -1)
+        return (owner @ flat).reshape(self.n_fitted, *per_column.shape[1:])
 
     def full(self) -> np.ndarray:
         """∂H/∂θ as an array (n_fitted, n_f, n_ch, n_c)."""

@@ -13,11 +13,13 @@ method that finds nothing, or cannot run, leaves an empty estimate and says why 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from estimators.errors import EstimatorValueError
+from estimators.harmonic_lines import find_harmonic_lines, without_lines
 from estimators.oma.selection import ModalEstimate
 from estimators.screening import screen_channels
 from estimators.spectra import SpectralMatrix, csd_matrix
@@ -63,6 +65,9 @@ class Identification:
         Why an estimate is missing or partial (``"modal"``, ``"track"``, ``"screening"``).
     channels_used : tuple of str
         Channels that passed screening (:func:`estimators.screening.screen_channels`).
+    harmonics : tuple of estimators.harmonic_lines.DetectedLine
+        Speed-proportional lines found in the record (wheel out-of-roundness, sleeper
+        passing), with wavelength and order; their spectral lines are not in ``spectra``.
     """
 
     spectra: SpectralMatrix | None
@@ -72,6 +77,7 @@ class Identification:
     track: object
     messages: dict = field(default_factory=dict)
     channels_used: tuple = ()
+    harmonics: tuple = ()
 
     @property
     def stabilisation(self):
@@ -150,8 +156,16 @@ def prepare(recording: Recording, processing: ProcessingConfig, vehicle, coheren
     fs = recording.fs_hz / q
     band = (BAND_MIN_HZ, min(processing.band_max_hz, FLAT_FRACTION * fs))
     c_dof, c_rail = candidate_sites(vehicle).observation_matrices(recording.channel_names)
+    spectra = spectra_of(x, fs, processing)
+    harmonics = ()
+    if processing.remove_harmonics:
+        harmonics = find_harmonic_lines(recording.data, recording.fs_hz, speed,
+                                        circumference_m=processing.wheel_circumference_m)
+        spectra = without_lines(spectra, [h.f_hz for h in harmonics if h.f_hz <= fs / 2])
+        if harmonics:
+            messages["harmonics"] = harmonics_message(harmonics)
     inputs = IdentificationInputs(
-        recording=recording, spectra=spectra_of(x, fs, processing), fs_hz=fs, band_hz=band,
+        recording=recording, spectra=spectra, fs_hz=fs, band_hz=band, harmonics=harmonics,
         vehicle=vehicle, speed_mps=speed, observation=c_dof, rail_observation=c_rail,
         coherence=coherence, processing=processing,
         calibration_speed_mps=speed if calibration_speed_mps is None
@@ -160,16 +174,55 @@ def prepare(recording: Recording, processing: ProcessingConfig, vehicle, coheren
     return Prepared(inputs, facts, messages, processing, recording.fs_hz)
 
 
+def harmonics_message(harmonics) -> str:
+    """One line listing the harmonic lines found."""
+    items = ", ".join(f"{h.f_hz:.2f} Hz (λ {h.wavelength_m:.3g} m, order {h.order:.1f})"
+                      for h in harmonics[:8])
+    more = f" and {len(harmonics) - 8} more" if len(harmonics) > 8 else ""
+    return (f"{len(harmonics)} speed-proportional harmonic line(s) removed from the spectra: "
+            f"{items}{more}")
+
+
 def run_oma(prepared: Prepared, name: str) -> ModalEstimate:
     """The registered OMA method ``name`` on a prepared recording: its estimate, or an empty
-    one whose message says why it cannot run or what failed."""
+    one whose message says why it cannot run or what failed. Modes at a listed harmonic
+    line (:func:`without_harmonic_modes`) are never reported."""
     if prepared.inputs is None:
         return ModalEstimate.empty(NO_CHANNELS, n_channels=0, method=name)
     modal, why = _run(OMA_METHODS, name, prepared.inputs, prepared.facts)
     if modal is None:
         modal = ModalEstimate.empty(why or f"{name} returned no estimate",
                                     n_channels=prepared.inputs.n_channels, method=name)
-    return modal
+    return without_harmonic_modes(modal, prepared.inputs.harmonics)
+
+
+#: A mode within this fraction of a listed harmonic line's frequency, and with less
+#: damping than HARMONIC_MODE_DAMPING, is the line (a sinusoid fitted as a pole).
+HARMONIC_MODE_FRACTION = 0.005
+HARMONIC_MODE_DAMPING = 0.005
+
+
+def without_harmonic_modes(modal: ModalEstimate, harmonics) -> ModalEstimate:
+    """``modal`` without the modes that are harmonic lines (time-series OMA methods fit a
+    sinusoid as an undamped pole), saying so in its message."""
+    if not harmonics or not modal.found:
+        return modal
+    lines = np.array([h.f_hz for h in harmonics])
+    f = modal.frequencies_hz
+    near = np.min(np.abs(f[:, None] - lines[None, :]) / f[:, None], axis=1)
+    line = (near <= HARMONIC_MODE_FRACTION) & (modal.damping_ratios < HARMONIC_MODE_DAMPING)
+    if not line.any():
+        return modal
+    keep = ~line
+    note = (f"{int(line.sum())} pole(s) at harmonic lines not reported as modes: "
+            + ", ".join(f"{x:.3g} Hz" for x in f[line]))
+    return dataclasses.replace(
+        modal, frequencies_hz=f[keep], damping_ratios=modal.damping_ratios[keep],
+        shapes=modal.shapes[:, keep], frequency_std_hz=modal.frequency_std_hz[keep],
+        damping_std=modal.damping_std[keep], cluster_sizes=modal.cluster_sizes[keep],
+        kinds=tuple(k for k, kp in zip(modal.kinds, keep, strict=True) if kp)
+        if modal.kinds else (),
+        message="; ".join(m for m in (modal.message, note) if m))
 
 
 def run_track(prepared: Prepared, name: str) -> tuple[object, str]:
@@ -201,7 +254,7 @@ def assemble(prepared: Prepared, modal: ModalEstimate, track, track_message: str
         return Identification(None, prepared.recording_fs_hz, (BAND_MIN_HZ, BAND_MIN_HZ), modal,
                               None, messages, ())
     return Identification(inputs.spectra, inputs.fs_hz, inputs.band_hz, modal, track,
-                          messages, inputs.recording.channel_names)
+                          messages, inputs.recording.channel_names, inputs.harmonics)
 
 
 def identify(recording: Recording, processing: ProcessingConfig, vehicle, coherence=None,

@@ -62,6 +62,9 @@ class IdentificationInputs:
         The settings.
     calibration_speed_mps : float
         Speed of calibrations that need one (Gonzalez) [m/s].
+    harmonics : tuple of estimators.harmonic_lines.DetectedLine
+        The speed-proportional lines found in the record; ``spectra`` no longer holds their
+        spectral lines.
     """
 
     recording: Recording
@@ -75,6 +78,7 @@ class IdentificationInputs:
     coherence: object
     processing: object
     calibration_speed_mps: float
+    harmonics: tuple = ()
     _cache: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -106,7 +110,8 @@ class IdentificationInputs:
             self._cache["residual_update"] = update_with_residual_dofs(
                 self.spectra, self.vehicle, self.speed_mps, self.observe,
                 settings=self.update_settings(),
-                max_residual_dofs=self.processing.residual_dofs)
+                max_residual_dofs=self.processing.residual_dofs,
+                channel_names=self.recording.channel_names)
         return self._cache["residual_update"]
 
     def model_update(self) -> ModelUpdate:

@@ -29,6 +29,7 @@ from railenv.evaluation.registry import (
     LayoutFacts,
     unavailable_reason,
 )
+from railenv.track.harmonics import DEFAULT_WHEEL_CIRCUMFERENCE_M
 from railenv.vehicles.parameter_groups import PARAMETER_KINDS
 
 SPECTRAL_METHODS = ("welch", "correlogram")
@@ -135,6 +136,13 @@ class ProcessingConfig:
         Most generic car-body elastic DOFs (uniform-beam bending or torsion) model updating
         adds where its model-adequacy test fails, each kept only if it lowers the BIC
         (:mod:`estimators.oma.residual_dofs`); 0: the nominal model only.
+    remove_harmonics : bool
+        Find speed-proportional harmonic lines (wheel out-of-roundness, sleeper passing) in
+        the record, list them and drop their spectral lines before any fit
+        (:mod:`estimators.harmonic_lines`).
+    wheel_circumference_m : float
+        Nominal rolling circumference of the wheels [m] (the orders of the listed lines;
+        default that of a new 0.92 m wheel).
     """
 
     spectral_method: str = "welch"
@@ -153,6 +161,8 @@ class ProcessingConfig:
     coherence: str = "bogsjo"
     n_references: int = 4
     residual_dofs: int = 2
+    remove_harmonics: bool = True
+    wheel_circumference_m: float = DEFAULT_WHEEL_CIRCUMFERENCE_M
 
     def __post_init__(self) -> None:
         for name, allowed in (("spectral_method", SPECTRAL_METHODS),
@@ -173,6 +183,11 @@ class ProcessingConfig:
         check_in_range("ProcessingConfig.prior_scatter", self.prior_scatter, 0.0, 1.0)
         check_in_range("ProcessingConfig.n_references", self.n_references, 1, 64, integer=True)
         check_in_range("ProcessingConfig.residual_dofs", self.residual_dofs, 0, 3, integer=True)
+        if not isinstance(self.remove_harmonics, bool | np.bool_):
+            raise RailenvTypeError(
+                f"ProcessingConfig.remove_harmonics={self.remove_harmonics!r} must be a bool")
+        check_in_range("ProcessingConfig.wheel_circumference_m", self.wheel_circumference_m,
+                       0.5, 5.0)
         if self.track_estimator == "learned" and not self.learned_model:
             raise RailenvValueError(
                 "ProcessingConfig.track_estimator='learned' needs learned_model (the folder "

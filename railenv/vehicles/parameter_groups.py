@@ -279,11 +279,11 @@ def group_matrices(vehicle: VehicleModel, kind: str = "group") -> GroupMatrices:
     sets = parameter_sets(vehicle, kind)
     names = ("mass", "damping", "stiffness", "rail_velocity_gain", "rail_displacement_gain")
     nominal = [getattr(vehicle, n) for n in names]
+    per_key = key_parts(vehicle)
     parts: dict[str, list] = {n: [] for n in names}
     for keys in sets.values():
-        doubled = scaled_parameters(vehicle, dict.fromkeys(keys, 2.0))
-        for n, base in zip(names, nominal, strict=True):
-            parts[n].append(getattr(doubled, n) - base)
+        for i, n in enumerate(names):
+            parts[n].append(sum(per_key[k][i] for k in keys))
     groups = list(sets)
     if kind == "element":
         for name, mass_part in body_offset_parts(vehicle).items():
@@ -295,6 +295,61 @@ def group_matrices(vehicle: VehicleModel, kind: str = "group") -> GroupMatrices:
     result = GroupMatrices(tuple(groups), *(np.array(parts[n]) for n in names), additive)
     cache[kind] = result
     return result
+
+
+def key_parts(vehicle: VehicleModel) -> dict[str, tuple[np.ndarray, ...]]:
+    """(M, C, K, T1, T2) parts of every parameter key (:func:`parameter_keys`): the model's
+    matrices are Σ_key (value/nominal) · part.
+
+    Built from the assembly rules directly (a body's generalised masses on its DOFs'
+    diagonal; k r rᵀ and c r rᵀ of an element with the relative displacement row r of its
+    end points, and k u, c u into T2, T1 for an element on a rail; an elastic mode's modal
+    mass, m_η ω² and 2 ζ m_η ω on its own diagonal), which equals rebuilding the model with
+    each key doubled and subtracting (tested), without a rebuild per key."""
+    n, n_c = len(vehicle.dof_names), len(vehicle.contacts)
+    index = {name: i for i, name in enumerate(vehicle.dof_names)}
+    contact = {c.name: j for j, c in enumerate(vehicle.contacts)}
+    bodies = {b.name: b for b in vehicle.bodies}
+
+    def zeros():
+        return [np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n_c)),
+                np.zeros((n, n_c))]
+
+    def row(point) -> np.ndarray:
+        out = np.zeros(n)
+        for dof, gain in bodies[point.body].point_gains(point.x_m, point.y_m).items():
+            out[index[f"{point.body}.{dof}"]] = gain
+        return out
+
+    out = {}
+    for b in vehicle.bodies:
+        for f, dof in zip(_BODY_FIELDS, ("bounce", "pitch", "roll"), strict=True):
+            if getattr(b, f) is not None and f"{b.name}.{dof}" in index:
+                part = zeros()
+                i = index[f"{b.name}.{dof}"]
+                part[0][i, i] = getattr(b, f)
+                out[f"{b.name}.{f}"] = part
+        for mode in b.elastic_modes:
+            i = index[f"{b.name}.{mode.name}"]
+            for f, slot, value in (("modal_mass", 0, mode.modal_mass),
+                                   ("modal_stiffness", 2, mode.stiffness),
+                                   ("modal_damping", 1, mode.damping)):
+                part = zeros()
+                part[slot][i, i] = value
+                out[f"{b.name}.{mode.name}.{f}"] = part
+    for e in vehicle.elements:
+        upper = row(e.upper)
+        on_rail = not isinstance(e.lower, BodyPoint)
+        relative = upper if on_rail else upper - row(e.lower)
+        outer = np.outer(relative, relative)
+        for f, slot, rail_slot in (("stiffness_n_per_m", 2, 4), ("damping_ns_per_m", 1, 3)):
+            value = getattr(e, f)
+            part = zeros()
+            part[slot] = value * outer
+            if on_rail:
+                part[rail_slot][:, contact[e.lower]] = value * upper
+            out[f"{e.name}.{f}"] = part
+    return {k: tuple(out[k]) for k in parameter_keys(vehicle)}
 
 
 #: The body whose centre-of-mass offset the element parameterisation can fit.
