@@ -81,6 +81,17 @@ ELASTIC_PRIOR_STD = 0.5
 #: A mode of the updated model is reported as "elastic" when more than this fraction of its
 #: kinetic energy is in the bodies' elastic DOFs.
 ELASTIC_ENERGY_FRACTION = 0.5
+#: Lines per block of the sandwich covariance: longer than the correlation of neighbouring
+#: residuals (the Welch window's 2 lines, the 9-line normalisation, a misfit resonance's
+#: bandwidth).
+BLOCK_LINES = 16
+#: Systematic (type B) relative standard uncertainty of the updated model's frequencies and
+#: damping ratios, added in quadrature to the statistical one: the excess of the RMS error
+#: over the RMS reported std on rigid truths the model contains (seeds 100–107, the
+#: augmented layout, 72 modes below 10 Hz: frequency 0.51 %, damping 1.4 %) — what the fit
+#: gets wrong even with the right model form (finite records, Welch bias).
+SYSTEMATIC_FREQUENCY = 0.005
+SYSTEMATIC_DAMPING = 0.015
 #: Running-mean width [lines] of the auto-spectra that normalise the residual: with the raw
 #: ones the 300 s, 17-DOF fits were biased by up to −1.5 % on the bogie modes (weights that
 #: follow each line's estimation error); 9 lines halved it (2400 s records remove it).
@@ -190,6 +201,8 @@ class UpdateSettings:
         Modes with a larger propagated relative frequency std are not reported.
     max_nfev : int
         Budget of the outer solver (function evaluations).
+    block_lines : int
+        Adjacent lines per block of the sandwich covariance (:func:`_sandwich`).
     """
 
     parameterisation: str = "group"
@@ -206,6 +219,7 @@ class UpdateSettings:
     quantity: str = "acceleration"
     max_relative_std: float = 0.05
     max_nfev: int = 40
+    block_lines: int = BLOCK_LINES
 
     def __post_init__(self) -> None:
         check_choice("UpdateSettings.parameterisation", self.parameterisation, PARAMETER_KINDS)
@@ -230,6 +244,9 @@ class UpdateSettings:
             object.__setattr__(self, name, (low, high))
         if self.references is not None:
             object.__setattr__(self, "references", tuple(self.references))
+        if not (isinstance(self.block_lines, int) and self.block_lines >= 1):
+            raise EstimatorValueError(
+                f"UpdateSettings.block_lines={self.block_lines!r} must be a positive integer")
         if not (isinstance(self.max_nfev, int) and self.max_nfev >= 1):
             raise EstimatorValueError(
                 f"UpdateSettings.max_nfev={self.max_nfev!r} must be a positive integer")
@@ -284,17 +301,17 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     n_data = band.n_entries * f.size * 2
     cov, theta_std = _posterior(value.normal, value.data_cost, n_data, coef.size,
                                 parameters.prior_std)
+    robust = _sandwich(value.normal, value.line_scores, parameters.prior_std,
+                       settings.block_lines)
     scales_fit = kernel.scales(theta)
     unobserved = () if prior_std is None else tuple(
         g for j, g in enumerate(fit_groups)
         if theta_std[j] > OBSERVED_FRACTION * parameters.prior_std[j])
     modal = _modes_with_uncertainty(
-        split, scales_fit, parameters, cov[:n_v, :n_v], vehicle, c,
+        split, scales_fit, parameters, (cov[:n_v, :n_v], robust[:n_v, :n_v]), vehicle, c,
         settings.mode_band_hz or settings.band_hz, settings.max_relative_std)
     n_b = basis.shape[1]
-    p_entries, _ = kernel.shape_entries(theta, False)
-    model_auto = (kernel.model_entries(basis, coef, p_entries)[:, band.auto_entries].real
-                  * band.scale[:, band.auto_entries])
+    model_auto = _model_auto(kernel, value, theta)
     sussman = source.name == "sussman"
     return ModelUpdate(
         modal=modal, scales={g: float(scales_fit[i]) for i, g in enumerate(split.groups)},
@@ -396,6 +413,14 @@ def start_data_cost(spectra: SpectralMatrix, vehicle, speed_mps: float,
     return float(problem.kernel.evaluate(problem.theta0).data_cost)
 
 
+def _model_auto(kernel: SpectrumModel, value, theta: np.ndarray) -> np.ndarray:
+    """The model's auto-spectra (n_f, n_ch) [units²/Hz] at θ."""
+    p_entries, _ = kernel.shape_entries(theta, False)
+    band = kernel.band
+    return (kernel.model_entries(value.basis, value.coef, p_entries)[:, band.auto_entries].real
+            * band.scale[:, band.auto_entries])
+
+
 def _start_theta(fit_groups, additive, start_scales) -> np.ndarray:
     """θ of the fitted sets at ``start_scales`` (log of a scale, or the offset itself)."""
     theta = np.zeros(len(fit_groups))
@@ -420,8 +445,38 @@ def _posterior(normal_data: np.ndarray, data_cost: float, n_data: int, n_linear:
     return cov, np.sqrt(np.clip(np.diag(cov), 0, None))
 
 
-def _modes_with_uncertainty(split, scales, parameters, cov, vehicle, c, band_hz,
+def _sandwich(normal_data: np.ndarray, line_scores: np.ndarray, prior_std, block_lines: int
+              ) -> np.ndarray:
+    """Block-sandwich covariance of θ: N⁻¹ (Σ_b g_b g_bᵀ · B/(B − 1) + P) N⁻¹, with N = JᵀJ + P
+    the posterior's Hessian (P = diag(1/σ_p²) of the prior), g_b = Σ_{f in block b} J_fᵀ r_f
+    the data score of each block of ``block_lines`` adjacent lines, and B blocks.
+
+    Under the model, E[Σ g_b g_bᵀ] = JᵀJ and this is N⁻¹; with neighbouring lines correlated
+    (the Welch window, the smoothed normalisation) or a model that misfits (a resonance it
+    has no DOF for makes the residual smooth over its bandwidth) the block scores carry the
+    extra spread, as a block bootstrap would, without refitting."""
+    n_theta, n_f = line_scores.shape
+    n_blocks = max(n_f // block_lines, 1)
+    edges = np.linspace(0, n_f, n_blocks + 1).astype(int)
+    g = np.add.reduceat(line_scores, edges[:-1], axis=1)  # (n_theta, n_blocks)
+    meat = g @ g.T * (n_blocks / max(n_blocks - 1, 1))
+    hessian = normal_data.copy()
+    if prior_std is not None:
+        n_v = prior_std.size
+        prior = np.zeros_like(hessian)
+        prior[np.arange(n_v), np.arange(n_v)] = 1.0 / prior_std**2
+        hessian += prior
+        meat += prior
+    inverse = np.linalg.pinv(hessian, rcond=1e-9, hermitian=True)
+    return inverse @ meat @ inverse
+
+
+def _modes_with_uncertainty(split, scales, parameters, covariances, vehicle, c, band_hz,
                             max_relative_std) -> ModalEstimate:
+    """The in-band modes of the updated model with their standard deviations: for each mode
+    the larger of those the classic posterior and the block sandwich give
+    (``covariances``: both, of the vehicle factors), with the systematic part
+    (:data:`SYSTEMATIC_FREQUENCY`, :data:`SYSTEMATIC_DAMPING`) added in quadrature."""
     m, cc, k, _, _ = split.assemble(scales)
     modes = modal_analysis(m, cc, k, vehicle.dof_names)
     inside = (modes.frequencies_hz >= band_hz[0]) & (modes.frequencies_hz <= band_hz[1])
@@ -445,21 +500,29 @@ def _modes_with_uncertainty(split, scales, parameters, cov, vehicle, c, band_hz,
     jac_f = (d_modulus / (2 * np.pi)).T
     jac_z = (-(d_lam.real) / modulus[None, :]
              + poles.real[None, :] * d_modulus / modulus[None, :] ** 2).T
-    f_std = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_f, cov, jac_f), 0, None))
-    z_std = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_z, cov, jac_z), 0, None))
+    f_stds = [np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_f, cov, jac_f), 0, None))
+              for cov in covariances]
+    # whether the data inform a mode is the classic posterior's question (information
+    # against the prior's); how far it may be off is the larger of the two
+    informed_std = f_stds[0]
+    f_std = np.max(f_stds, axis=0)
+    z_std = np.max([np.sqrt(np.clip(np.einsum("ij,jk,ik->i", jac_z, cov, jac_z), 0, None))
+                    for cov in covariances], axis=0)
+    f_std = np.hypot(f_std, SYSTEMATIC_FREQUENCY * f)
+    z_std = np.hypot(z_std, SYSTEMATIC_DAMPING * zeta)
     # repeated poles: rotate each group so the channels see its first members (the rest are
     # combinations the layout cannot observe, e.g. one bogie's pitch seen from the other's)
     shapes, norms = observable_basis(shapes, repeated_groups(poles))
     seen = norms > 1e-6 * max(norms.max(), 1e-300)
-    constrained = f_std / f <= max_relative_std
+    constrained = informed_std / f <= max_relative_std
     if prior_std is not None:
         prior_f_std = np.linalg.norm(jac_f * prior_std[None, :], axis=1)
-        constrained &= f_std <= OBSERVED_FRACTION * prior_f_std
+        constrained &= informed_std <= OBSERVED_FRACTION * prior_f_std
     keep = seen & constrained
     message = ""
     if not keep.all():
         dropped = [f"{fi:.3g} Hz ({'unobserved' if not ob else f'std {100 * sd / fi:.1f} %'})"
-                   for fi, sd, ob, k in zip(f, f_std, seen, keep, strict=True) if not k]
+                   for fi, sd, ob, k in zip(f, informed_std, seen, keep, strict=True) if not k]
         message = (f"{(~keep).sum()} of {n} in-band modes not constrained by the data "
                    f"(limit {100 * max_relative_std:.0f} %"
                    + (f", or above {OBSERVED_FRACTION:g} of the prior's std"

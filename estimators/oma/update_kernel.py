@@ -92,6 +92,9 @@ class KernelValue:
     basis : ndarray, shape (n_f, n_basis)
     gradient, normal : ndarray or None
         Jᵀr (n_theta,) and JᵀJ (n_theta, n_theta) of the data part, with ``derivatives``.
+    line_scores : ndarray or None
+        Jᵀr per spectral line, (n_theta, n_f): its sum over lines is the data part of
+        ``gradient`` (the per-line terms of a sandwich covariance), with ``derivatives``.
     """
 
     cost: float
@@ -100,6 +103,7 @@ class KernelValue:
     basis: np.ndarray
     gradient: np.ndarray | None = None
     normal: np.ndarray | None = None
+    line_scores: np.ndarray | None = None
 
 
 class SpectrumModel:
@@ -224,14 +228,22 @@ class SpectrumModel:
                               np.einsum("fi,jfi->ij", self.noise, d[:, :, b.auto_entries].real)])
         active = coef > 0
         normal = inner_dd
+        # per line: −w² (⟨D_f, r_f⟩ − ⟨A, D⟩ᵀ⟨A, A⟩⁻¹ ⟨A_f, r_f⟩) (J = −w P⊥ D, row by row)
+        scores = np.einsum("jfe,fe->jf", np.conj(d), error).real
         if active.any():
             a_d = a_d[active]
-            normal = inner_dd - a_d.T @ np.linalg.solve(gram[np.ix_(active, active)], a_d)
+            solve = np.linalg.solve(gram[np.ix_(active, active)], a_d)
+            normal = inner_dd - a_d.T @ solve
+            a_r = np.concatenate([basis.T * np.sum((np.conj(p) * error).real, axis=1)[None, :],
+                                  (self.noise * error[:, b.auto_entries].real).T])[active]
+            scores = scores - solve.T @ a_r
+        scores = -b.weight**2 * scores
         normal = b.weight**2 * normal
         if self.prior_weight is not None:
             gradient = gradient.copy()
             gradient[:n_v] += theta[:n_v] * self.prior_weight**2
-        return KernelValue(data_cost + prior_cost, data_cost, coef, basis, gradient, normal)
+        return KernelValue(data_cost + prior_cost, data_cost, coef, basis, gradient, normal,
+                           scores)
 
     def prior_normal(self) -> np.ndarray:
         """JᵀJ of the prior rows (diagonal 1/σ_p² on the vehicle factors)."""

@@ -16,6 +16,7 @@ import pandas as pd
 from estimators.metrics import pair_modes, repeated_groups
 from railenv.errors import RailenvTypeError, RailenvValueError
 from railenv.evaluation.configs import processing_config, scenario_config, score_config
+from railenv.evaluation.form_diagnostics import form_diagnostics
 from railenv.evaluation.identification import Identification, identify
 from railenv.evaluation.processing import ProcessingConfig
 from railenv.evaluation.scenario import Scenario, ScenarioConfig, measurement_rng, realise
@@ -56,7 +57,9 @@ class Evaluation:
         then the same per group of targets (:func:`group_diagnostics`): ``rigid_*`` for the
         modes of the vehicle the estimators model, ``unmodelled_*`` for those mostly in DOFs
         the nominal model does not have (car-body bending and torsion, mounted equipment;
-        :func:`unmodelled_modes`).
+        :func:`unmodelled_modes`); then what the estimators noticed of that physics
+        (:func:`railenv.evaluation.form_diagnostics.form_diagnostics`: interval coverage,
+        the adequacy flag, harmonic lines, the first bending and the equipment modes).
     profile_tables : dict
         For a profile estimate: ``"sections"``, ``"alarms"`` and ``"defects"`` DataFrames
         (:func:`railenv.evaluation.profile_scores.profile_scores`); empty otherwise.
@@ -149,6 +152,8 @@ def score_identification(result: Identification, recording: Recording, layout,
     for group, mask in (("rigid", ~unmodelled), ("unmodelled", unmodelled)):
         diagnostics.update(group_diagnostics(group, mask, pairing.pairs, pairing.mac, f_ref,
                                              z_ref, modal))
+    diagnostics.update(form_diagnostics(result, recording, scenario, pairing.pairs, f_ref,
+                                        z_ref, target))
     return Evaluation(total, score_terms, pairing.pairs, pairing.mac, f_ref, z_ref, track_table,
                       result, dict(result.messages), scenario.seed, diagnostics,
                       profile_tables)
