@@ -159,7 +159,7 @@ def find_harmonic_lines(data: np.ndarray, fs_hz: float, speed_mps: float, *,
     f, p = scipy.signal.welch(x, fs_hz, window="hann", nperseg=nperseg,
                               noverlap=nperseg // 2, axis=0, detrend="constant")
     df = f[1] - f[0]
-    width = max(3, int(round(BACKGROUND_BAND_HZ / df)) | 1)
+    width = max(3, round(BACKGROUND_BAND_HZ / df) | 1)
     background = scipy.ndimage.median_filter(p, size=(width, 1), mode="nearest")
     ratio = p / np.maximum(background, 1e-300)
     found: dict[int, list] = {}
@@ -220,7 +220,7 @@ def _merge(found: dict, f: np.ndarray, speed_mps: float, circumference_m: float
                 continue
             hits += [(c, 0.0, 0.0, 0.0) for c in previous.channels]
             lines.pop()
-        ch, ratio, kurt, rms = hits[0]
+        _, ratio, kurt, rms = hits[0]
         channels = tuple(dict.fromkeys(h[0] for h in hits))
         lines.append(DetectedLine(f_line, speed_mps / f_line,
                                   f_line * circumference_m / speed_mps, channels, ratio, kurt,

@@ -63,13 +63,16 @@ TRUTHS = {
     "env-default": {},
 }
 #: Per-seed columns summarised (the score terms and the raw modal errors, over every target
-#: and per group of targets: the modes the estimators model and the unmodelled ones).
+#: and per group of targets: the modes the estimators model and the unmodelled ones; then what
+#: the estimators noticed of the unmodelled physics, :mod:`railenv.evaluation.form_diagnostics`).
 COLUMNS = ("score", "modal_identified_fraction", "identified_below_10hz", "mac_paired",
            "frequency_error", "damping_error", "modal_frequency", "modal_damping",
            "modal_mac", "track_bands_within_tolerance", "track_class_correct", "n_unobserved",
            "rigid_identified_fraction", "rigid_frequency_error", "rigid_damping_error",
            "rigid_mac_paired", "unmodelled_targets", "unmodelled_identified_fraction",
-           "unmodelled_frequency_error")
+           "unmodelled_frequency_error", "bending_identified", "bending_frequency_error",
+           "equipment_identified", "model_flagged", "harmonic_modes", "oor_listed_fraction",
+           "frequency_coverage", "damping_coverage")
 
 
 @dataclass(frozen=True, eq=False)

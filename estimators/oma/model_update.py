@@ -291,7 +291,7 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
     settings, split, fit_groups, parameters, band, c, e, source, kernel, theta0, lower, \
         upper = problem
     parameterisation, prior_std = settings.parameterisation, settings.prior_scatter
-    fitted, f, n_v = parameters.fitted, band.f_hz, parameters.fitted.size
+    f, n_v = band.f_hz, parameters.fitted.size
     initial = kernel.evaluate(theta0, derivatives=True)
     start_cost = initial.cost
     theta, value, n_eval, stop = levenberg_marquardt(kernel, theta0, lower, upper,
@@ -455,7 +455,7 @@ def _sandwich(normal_data: np.ndarray, line_scores: np.ndarray, prior_std, block
     (the Welch window, the smoothed normalisation) or a model that misfits (a resonance it
     has no DOF for makes the residual smooth over its bandwidth) the block scores carry the
     extra spread, as a block bootstrap would, without refitting."""
-    n_theta, n_f = line_scores.shape
+    n_f = line_scores.shape[1]
     n_blocks = max(n_f // block_lines, 1)
     edges = np.linspace(0, n_f, n_blocks + 1).astype(int)
     g = np.add.reduceat(line_scores, edges[:-1], axis=1)  # (n_theta, n_blocks)
