@@ -127,7 +127,12 @@ def main() -> None:
     parser.add_argument("--speed", action="store_true")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", default=None)
+    parser.add_argument("--summarise", default=None, metavar="CSV",
+                        help="print the tables of a saved run")
     args = parser.parse_args()
+    if args.summarise:
+        report(pd.read_csv(args.summarise))
+        return
     if args.speed:
         with ProcessPoolExecutor(1) as pool:  # one process: no competition for the cores
             rows = [r for batch in pool.map(speed_rows, range(args.seeds)) for r in batch]
@@ -146,11 +151,18 @@ def main() -> None:
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         frame.to_csv(args.out, index=False)
-    print(summary(frame).to_markdown(index=False))
-    truths = args.truths.split(",")
-    if args.ranking and "env-default" in truths and "other-form" in truths:
-        print(f"Kendall tau env-default -> other-form (score): "
-              f"{kendall(frame, 'env-default', 'other-form'):.3f}")
+    report(frame)
+
+
+def report(frame: pd.DataFrame) -> None:
+    """The summary per (truth, layout) and the rank transfers."""
+    with pd.option_context("display.width", 250, "display.max_columns", 40):
+        print(summary(frame).T.to_string())
+    truths = set(frame["truth"])
+    for a, b in (("env-default", "other-form"), ("rigid", "env-default")):
+        if {a, b} <= truths and frame["layout"].nunique() > 3:
+            print(f"Kendall tau {a} -> {b} (score over {frame['layout'].nunique()} layouts): "
+                  f"{kendall(frame, a, b):.3f}")
 
 
 if __name__ == "__main__":

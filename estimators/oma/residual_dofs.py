@@ -65,6 +65,12 @@ MIN_RESIDUAL_HZ = 4.0
 BODY = "body"
 #: A new DOF starts at the measured peak within this fraction of the misfit's frequency.
 PEAK_SEARCH_FRACTION = 0.08
+#: A further DOF is refitted only when its start lowers the cost, unless its region's misfit
+#: exceeds this many times the adequacy threshold (then it is refitted in any case, as the
+#: first DOF is: a wrong start frequency of a lightly damped mode raises the cost at first).
+STRONG_MISFIT = 3.0
+#: Regions of excess power tried for each further DOF, strongest first.
+REGION_ATTEMPTS = 2
 #: Solver budget of each refit with one more DOF (function evaluations).
 REFIT_EVALUATIONS = 12
 #: Budget of the nominal model's first fit: enough to converge on a truth the model
@@ -190,23 +196,28 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
     for _ in range(max_residual_dofs):
         if current_test.adequate:
             break
-        region, f_start = _next_region(current_test, dofs, spectra)
-        if region is None:
-            break
         kinds = ["bending"] + (["torsion"] if can_twist and
                                not any(k == "torsion" for k, _ in dofs) else [])
-        trial = _refit(spectra, vehicle, speed_mps, observe, settings, current, dofs,
-                       region, f_start, kinds)
-        if trial is None:
+        accepted = None
+        for region, f_start in _regions_to_try(current_test, dofs, spectra):
+            strong = region.z > STRONG_MISFIT * current_test.threshold
+            for option in _kind_options(spectra, vehicle, observe, dofs, f_start, kinds):
+                trial = _refit(spectra, speed_mps, settings, current, dofs, option,
+                               gate=bool(dofs) and not strong)
+                if trial is None:
+                    continue
+                test = adequacy_of(trial[1], spectra)
+                bic = information_criterion(trial[1])
+                candidates.append(_row(trial[0], trial[1], bic, test))
+                if bic < best_bic:
+                    accepted = (*trial, test, bic)
+                    break
+            if accepted is not None or not dofs:
+                break  # the first DOF: the strongest region, each kind; then give up
+        if accepted is None:
             break
-        dofs_new, update = trial
-        test = adequacy_of(update, spectra)
-        bic = information_criterion(update)
-        candidates.append(_row(dofs_new, update, bic, test))
-        if not bic < best_bic:
-            break
-        best, best_test, best_bic, dofs = update, test, bic, dofs_new
-        current, current_test = update, test
+        dofs, best, best_test, best_bic = accepted
+        current, current_test = best, best_test
     modal = dataclasses.replace(best.modal, adequacy=best_test, settings={
         **best.modal.settings, "nominal_adequacy": nominal_test,
         "residual_dofs": tuple(dofs)}, message=_join(best.modal.message, adequacy_message(
@@ -240,28 +251,34 @@ def _row(dofs, update: ModelUpdate, bic: float, test: ModelAdequacy) -> dict:
             "adequacy": test.statistic, "n_evaluations": update.n_evaluations}
 
 
-def _next_region(test: ModelAdequacy, dofs, spectra):
-    """(region, start frequency) of the strongest region of excess power above
-    :data:`MIN_RESIDUAL_HZ` whose start (:func:`_start_frequency`) is not within 5 % of a
-    residual DOF's; (None, nan) when there is none."""
+def _regions_to_try(test: ModelAdequacy, dofs, spectra) -> list:
+    """(region, start frequency) of the :data:`REGION_ATTEMPTS` strongest regions of excess
+    power above :data:`MIN_RESIDUAL_HZ` whose start (:func:`_start_frequency`) is not within
+    5 % of a residual DOF's."""
+    out = []
     for region in test.regions:
         if region.z <= 0 or region.f_hz < MIN_RESIDUAL_HZ:
             continue
-        f_start = _start_frequency(spectra, region)
+        f_start = _start_frequency(spectra, region, dofs)
         if all(abs(f_start - f) > 0.05 * f for _, f in dofs):
-            return region, f_start
-    return None, float("nan")
+            out.append((region, f_start))
+        if len(out) == REGION_ATTEMPTS:
+            break
+    return out
 
 
 def _start_scales(previous: ModelUpdate) -> dict:
     return {k: v for k, v in previous.scales.items() if k in previous.info["fit_groups"]}
 
 
-def _start_frequency(spectra: SpectralMatrix, region) -> float:
+def _start_frequency(spectra: SpectralMatrix, region, dofs=()) -> float:
     """The peak of the region's channels' summed normalised auto-spectra within
-    ±PEAK_SEARCH_FRACTION of its strongest line [Hz]."""
+    ±PEAK_SEARCH_FRACTION of its strongest line, away (3 %) from the DOFs already added [Hz]."""
     f = spectra.f_hz
-    near = np.flatnonzero(np.abs(f - region.f_hz) <= PEAK_SEARCH_FRACTION * region.f_hz)
+    near = np.abs(f - region.f_hz) <= PEAK_SEARCH_FRACTION * region.f_hz
+    for _, f_dof in dofs:
+        near &= np.abs(f - f_dof) > 0.03 * f_dof
+    near = np.flatnonzero(near)
     if near.size == 0:
         return float(region.f_hz)
     auto = np.real(np.einsum("fii->fi", spectra.S[near]))[:, list(region.channels)]
@@ -282,10 +299,9 @@ def _mac(a: np.ndarray, b: np.ndarray) -> float:
                                                     1e-300))
 
 
-def _refit(spectra, vehicle, speed_mps, observe, settings, previous, dofs, region, f_start,
-           kinds):
-    """(dofs, refitted update) with one more DOF of the kind that matches the measured shape
-    (module docstring), started at ``f_start``; None when none can be built."""
+def _kind_options(spectra, vehicle, observe, dofs, f_start, kinds) -> list:
+    """(MAC, dofs, vehicle, C, E) per kind of a new DOF at ``f_start``, best MAC with the
+    measured shape on the car-body channels first (module docstring)."""
     options = []
     for kind in kinds:
         dofs_new = (*dofs, (kind, f_start))
@@ -297,14 +313,17 @@ def _refit(spectra, vehicle, speed_mps, observe, settings, previous, dofs, regio
         column = c[:, flexible.dof_names.index(f"{BODY}.{kind}"
                                                f"{sum(k == kind for k, _ in dofs_new)}")]
         on_body = np.flatnonzero(np.abs(column) > 1e-9)
-        if on_body.size < 2:
-            mac = 0.0
-        else:
-            mac = _mac(column[on_body], _dominant_shape(spectra, f_start, on_body))
+        mac = 0.0 if on_body.size < 2 else _mac(column[on_body],
+                                                _dominant_shape(spectra, f_start, on_body))
         options.append((mac, dofs_new, flexible, c, e))
-    if not options:
-        return None
-    _, dofs_new, flexible, c, e = max(options, key=lambda o: o[0])
+    return sorted(options, key=lambda o: -o[0])
+
+
+def _refit(spectra, speed_mps, settings, previous, dofs, option, gate: bool):
+    """(dofs, refitted update) of one kind option: started at the uniform beam's modal mass
+    or :data:`HEAVY_START` times it, whichever start costs less (the first that lowers the
+    cost); None when ``gate`` and the best start does not lower the cost."""
+    _, dofs_new, flexible, c, e = option
     start = _start_scales(previous)
     mass_key = _mass_set(flexible, dofs_new, settings)
     probes = []
@@ -312,12 +331,12 @@ def _refit(spectra, vehicle, speed_mps, observe, settings, previous, dofs, regio
         trial_start = {**start, mass_key: factor}
         cost = start_data_cost(spectra, flexible, speed_mps, c, rail_observation=e,
                                settings=settings, start_scales=trial_start)
-        probes.append((cost, factor, trial_start))
+        probes.append((cost, trial_start))
         if cost < previous.info["data_cost"]:
             break
-    best_probe, _, trial_start = min(probes, key=lambda p: p[0])
-    if dofs and not best_probe < previous.info["data_cost"]:
-        return None  # a further DOF must improve the fit from its start: it is a refinement
+    best_probe, trial_start = min(probes, key=lambda p: p[0])
+    if gate and not best_probe < previous.info["data_cost"]:
+        return None
     update = update_model(spectra, flexible, speed_mps, c, rail_observation=e,
                           settings=dataclasses.replace(
                               settings, max_nfev=min(settings.max_nfev, REFIT_EVALUATIONS)),
