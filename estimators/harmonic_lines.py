@@ -88,9 +88,17 @@ class DetectedLine:
     rms: float
 
 
+#: Least Welch segments of the detection spectra (a periodogram of few averages stands
+#: above its median by chance: with 2·12 degrees of freedom a line of 3× the median is rare).
+MIN_SEGMENTS = 12
+
+
 def _segment_length(fs_hz: float, n_samples: int) -> int:
+    """The power of two closest to the detection resolution, shortened to give at least
+    :data:`MIN_SEGMENTS` half-overlapping segments."""
     n = int(2 ** np.ceil(np.log2(fs_hz / DETECTION_RESOLUTION_HZ)))
-    return max(64, min(n, 2 ** int(np.floor(np.log2(max(n_samples // 4, 64))))))
+    longest = 2 * n_samples // (MIN_SEGMENTS + 1)
+    return max(64, min(n, 2 ** int(np.floor(np.log2(max(longest, 64))))))
 
 
 #: Samples of the narrow band's envelope (it varies on the scale 1/(band width): a few

@@ -55,7 +55,9 @@ def test_the_score_counts_the_unmodelled_modes_apart_and_the_estimator_sees_the_
     d = evaluation.diagnostics
     assert d["unmodelled_targets"] >= 2 and d["rigid_targets"] == 9
     assert d["rigid_targets"] + d["unmodelled_targets"] == evaluation.target_hz.size
-    assert evaluation.identification.modal.frequencies_hz.size <= 9  # the nominal's modes
+    modal = evaluation.identification.modal
+    assert sum(k == "rigid" for k in modal.kinds) <= 9  # the nominal's modes, and beyond them
+    assert set(modal.kinds) <= {"rigid", "elastic"}  # only the residual DOFs' (labelled)
     plain = evaluate_on("augmented", processing, rigid).diagnostics
     assert plain["unmodelled_targets"] == 0 and np.isnan(plain["unmodelled_frequency_error"])
 

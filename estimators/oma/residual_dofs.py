@@ -135,8 +135,12 @@ def adequacy_of(update: ModelUpdate, spectra: SpectralMatrix) -> ModelAdequacy:
     """:func:`model_adequacy` of an update's auto-spectra against the measured ones."""
     overlap = (spectra.noverlap or 0) / max(spectra.nperseg or 1, 1)
     nu = effective_averages(max(int(spectra.n_averages), 2), overlap)
-    return model_adequacy(update.input_f_hz, update.info["measured_auto"],
-                          update.info["model_auto"], nu)
+    measured, model = update.info["measured_auto"], update.info["model_auto"]
+    # a line the model gives no power (a channel with a zero fitted floor where its response
+    # vanishes) is floored far below the channel's level: the test then flags it, not fails
+    floor = 1e-9 * np.maximum(np.median(np.abs(measured), axis=0, keepdims=True), 1e-300)
+    return model_adequacy(update.input_f_hz, np.maximum(measured, floor),
+                          np.maximum(model, floor), nu)
 
 
 def information_criterion(update: ModelUpdate) -> float:

@@ -187,5 +187,8 @@ REFERENCE_SENSORS = 5
 
 def reference_problem(memo: dict | None = None, budget: int = 1000) -> LayoutObjective:
     config = ScenarioConfig(vehicle="6dof", duration_s=10.0, fs_hz=50.0, model_form=None)
-    processing = ProcessingConfig.default_for(config.vehicle, fs_hz=50.0)
+    # a rigid linear truth: no residual DOF or harmonic line to look for, and the 969-layout
+    # exhaustive search of the tests stays affordable
+    processing = ProcessingConfig.default_for(config.vehicle, fs_hz=50.0, residual_dofs=0,
+                                              remove_harmonics=False)
     return LayoutObjective(config, [0], processing, ScoreConfig(), budget, memo=memo)
