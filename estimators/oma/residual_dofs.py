@@ -72,7 +72,7 @@ STRONG_MISFIT = 3.0
 #: Regions of excess power tried for each further DOF, strongest first.
 REGION_ATTEMPTS = 2
 #: Solver budget of each refit with one more DOF (function evaluations).
-REFIT_EVALUATIONS = 12
+REFIT_EVALUATIONS = 8
 #: Budget of the nominal model's first fit: enough to converge on a truth the model
 #: explains (5–8 evaluations measured); when its test then passes it goes on to the full
 #: budget, when it fails the residual DOFs start from there.
