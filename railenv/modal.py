@@ -166,6 +166,25 @@ def modal_analysis(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray,
                        tuple(dof_names))
 
 
+def energy_share(mass: np.ndarray, shapes: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+    """Share of each mode's kinetic energy in a set of DOFs: Σ_{i in dofs} M_ii |ψ_i|² over
+    Σ_i M_ii |ψ_i|².
+
+    Parameters
+    ----------
+    mass : ndarray, shape (n_dof, n_dof)
+        Mass matrix (its diagonal is used).
+    shapes : ndarray, shape (n_dof, n_modes)
+    dofs : ndarray of bool, shape (n_dof,)
+
+    Returns
+    -------
+    ndarray, shape (n_modes,)
+    """
+    energy = np.real(np.diag(mass))[:, None] * np.abs(shapes) ** 2
+    return energy[np.asarray(dofs, bool)].sum(axis=0) / np.maximum(energy.sum(axis=0), 1e-300)
+
+
 def modal_receptance(modes: ModalResult, f_hz: object) -> np.ndarray:
     """Receptance H(jω) = [K − ω²M + jωC]⁻¹ by modal superposition.
 

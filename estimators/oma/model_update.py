@@ -55,7 +55,7 @@ from estimators.oma.update_kernel import FittedParameters, SpectrumModel, levenb
 from estimators.oma.vehicle_response import VehicleResponse
 from estimators.spectra import SpectralMatrix
 from railenv.errors import check_choice
-from railenv.modal import modal_analysis
+from railenv.modal import energy_share, modal_analysis
 from railenv.track.input_psd import input_structure
 from railenv.vehicles.parameter_groups import (
     PARAMETER_KINDS,
@@ -311,7 +311,6 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
         split, scales_fit, parameters, (cov[:n_v, :n_v], robust[:n_v, :n_v]), vehicle, c,
         settings.mode_band_hz or settings.band_hz, settings.max_relative_std)
     n_b = basis.shape[1]
-    model_auto = _model_auto(kernel, value, theta)
     sussman = source.name == "sussman"
     return ModelUpdate(
         modal=modal, scales={g: float(scales_fit[i]) for i, g in enumerate(split.groups)},
@@ -327,7 +326,7 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
               "n_entries": band.n_entries, "parameterisation": parameterisation,
               "vehicle": vehicle, "observation": c, "rail_observation": e,
               "measured_auto": np.einsum("fii->fi", band.psd).real.copy(),
-              "model_auto": model_auto, "n_parameters": int(theta.size + coef.size),
+              "model_auto": value.model_auto, "n_parameters": int(theta.size + coef.size),
               "data_cost": float(value.data_cost)})
 
 
@@ -411,14 +410,6 @@ def start_data_cost(spectra: SpectralMatrix, vehicle, speed_mps: float,
     problem = _problem(spectra, vehicle, speed_mps, observation, rail_observation, settings,
                        start_scales)
     return float(problem.kernel.evaluate(problem.theta0).data_cost)
-
-
-def _model_auto(kernel: SpectrumModel, value, theta: np.ndarray) -> np.ndarray:
-    """The model's auto-spectra (n_f, n_ch) [units²/Hz] at θ."""
-    p_entries, _ = kernel.shape_entries(theta, False)
-    band = kernel.band
-    return (kernel.model_entries(value.basis, value.coef, p_entries)[:, band.auto_entries].real
-            * band.scale[:, band.auto_entries])
 
 
 def _start_theta(fit_groups, additive, start_scales) -> np.ndarray:
@@ -539,11 +530,10 @@ def _modes_with_uncertainty(split, scales, parameters, covariances, vehicle, c, 
 
 def _mode_kinds(vehicle, mass: np.ndarray, phi: np.ndarray) -> tuple[str, ...]:
     """"elastic" for modes with more than :data:`ELASTIC_ENERGY_FRACTION` of their kinetic
-    energy φᴴ M φ in elastic DOFs, "rigid" for the others."""
+    energy (:func:`railenv.modal.energy_share`) in elastic DOFs, "rigid" for the others."""
     rigid = {f"{b.name}.{d}" for b in vehicle.bodies for d in b.dofs}
     elastic = np.array([name not in rigid for name in vehicle.dof_names])
     if not elastic.any():
         return ("rigid",) * phi.shape[1]
-    energy = np.real(np.conj(phi) * (mass @ phi))
-    share = energy[elastic].sum(axis=0) / np.maximum(energy.sum(axis=0), 1e-300)
+    share = energy_share(mass, phi, elastic)
     return tuple("elastic" if s > ELASTIC_ENERGY_FRACTION else "rigid" for s in share)

@@ -15,8 +15,9 @@ towards it. :func:`update_with_residual_dofs` therefore
        BIC = χ²/κ + p ln(n/κ),
 
    χ² the weighted data cost (unit-variance residuals under the model), n the number of
-   real residuals, p the parameters and κ the Welch line-correlation factor (neighbouring
-   lines are not independent).
+   real residuals, p the parameters and κ = 1.61 the Hann correlation factor of a line with
+   its neighbours either side (:data:`BIC_CORRELATION_LINES`; neighbouring lines are not
+   independent).
 
 Nothing of the true body is used: not its shapes, frequencies or mass distribution. The
 generic uniform-beam shape is all the estimator assumes; the true one differs (end masses,
@@ -61,6 +62,8 @@ START_DAMPING_RATIO = 0.02
 #: Lowest frequency a residual DOF is started at [Hz] (below it the misfit is the rigid
 #: suspension's, and no car body bends there).
 MIN_RESIDUAL_HZ = 4.0
+#: Lines whose correlation the BIC's κ counts (a line and its neighbours either side).
+BIC_CORRELATION_LINES = 3
 #: The body that receives the DOFs.
 BODY = "body"
 #: A new DOF starts at the measured peak within this fraction of the misfit's frequency.
@@ -92,23 +95,28 @@ class ResidualUpdate:
     Attributes
     ----------
     update : ModelUpdate
-        The chosen model's update (its ``modal`` estimate, with ``kinds`` "residual" for the
-        modes mostly in the added DOFs, and ``adequacy``).
-    adequacy : ModelAdequacy
-        The chosen model's test.
+        The chosen model's update (its ``modal`` estimate, with ``kinds`` "elastic" for the
+        modes mostly in the added DOFs, ``adequacy`` the chosen model's test and
+        ``settings["nominal_adequacy"]`` the nominal one's).
     residual_dofs : tuple of (str, float)
         (kind, start frequency [Hz]) of the DOFs the chosen model has.
     candidates : tuple of dict
         Every model tried: its DOFs, BIC, data cost, adequacy statistic and evaluations.
-    nominal_adequacy : ModelAdequacy
-        The test of the nominal (rigid) model's update.
     """
 
     update: ModelUpdate
-    adequacy: ModelAdequacy
     residual_dofs: tuple
     candidates: tuple
-    nominal_adequacy: ModelAdequacy
+
+    @property
+    def adequacy(self) -> ModelAdequacy:
+        """The chosen model's test."""
+        return self.update.modal.adequacy
+
+    @property
+    def nominal_adequacy(self) -> ModelAdequacy:
+        """The test of the nominal (rigid) model's update."""
+        return self.update.modal.settings["nominal_adequacy"]
 
 
 def body_length_m(vehicle) -> float:
@@ -145,7 +153,7 @@ def adequacy_of(update: ModelUpdate, spectra: SpectralMatrix) -> ModelAdequacy:
 
 def information_criterion(update: ModelUpdate) -> float:
     """BIC = χ²/κ + p ln(n/κ) of an update (module docstring)."""
-    kappa = window_correlation_factor(3)
+    kappa = window_correlation_factor(BIC_CORRELATION_LINES)
     n = 2 * update.info["n_lines"] * update.info["n_entries"] / kappa
     return float(update.info["data_cost"] / kappa + update.info["n_parameters"] * np.log(n))
 
@@ -227,7 +235,7 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
         "residual_dofs": tuple(dofs)}, message=_join(best.modal.message, adequacy_message(
             nominal_test, best_test, best.modal, channel_names)))
     best = dataclasses.replace(best, modal=modal)
-    return ResidualUpdate(best, best_test, dofs, tuple(candidates), nominal_test)
+    return ResidualUpdate(best, dofs, tuple(candidates))
 
 
 def adequacy_message(nominal: ModelAdequacy, final: ModelAdequacy, modal, channel_names

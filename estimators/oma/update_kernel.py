@@ -95,6 +95,8 @@ class KernelValue:
     line_scores : ndarray or None
         Jᵀr per spectral line, (n_theta, n_f): its sum over lines is the data part of
         ``gradient`` (the per-line terms of a sandwich covariance), with ``derivatives``.
+    model_auto : ndarray or None
+        The model's auto-spectra at θ, (n_f, n_ch) [units²/Hz].
     """
 
     cost: float
@@ -104,6 +106,7 @@ class KernelValue:
     gradient: np.ndarray | None = None
     normal: np.ndarray | None = None
     line_scores: np.ndarray | None = None
+    model_auto: np.ndarray | None = None
 
 
 class SpectrumModel:
@@ -207,12 +210,15 @@ class SpectrumModel:
         basis = self.source.basis(b.f_hz, phi)
         gram, rhs = self._gram(basis, p)
         coef = nnls_normal(gram, rhs)
-        error = b.target - self.model_entries(basis, coef, p)
+        model = self.model_entries(basis, coef, p)
+        error = b.target - model
+        model_auto = model[:, b.auto_entries].real * b.scale[:, b.auto_entries]
         data_cost = b.weight**2 * float(np.sum(np.abs(error) ** 2))
         prior_cost = 0.0 if self.prior_weight is None else \
             float(np.sum((theta[:n_v] * self.prior_weight) ** 2))
         if not derivatives:
-            return KernelValue(data_cost + prior_cost, data_cost, coef, basis)
+            return KernelValue(data_cost + prior_cost, data_cost, coef, basis,
+                               model_auto=model_auto)
         n_b = basis.shape[1]
         d = [(basis @ coef[:n_b])[None, :, None] * dp]  # ∂(A c)/∂θ_v
         if phi.size:
@@ -243,7 +249,7 @@ class SpectrumModel:
             gradient = gradient.copy()
             gradient[:n_v] += theta[:n_v] * self.prior_weight**2
         return KernelValue(data_cost + prior_cost, data_cost, coef, basis, gradient, normal,
-                           scores)
+                           scores, model_auto)
 
     def prior_normal(self) -> np.ndarray:
         """JᵀJ of the prior rows (diagonal 1/σ_p² on the vehicle factors)."""

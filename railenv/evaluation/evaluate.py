@@ -28,6 +28,7 @@ from railenv.evaluation.scoring import (
     weighted_mean,
 )
 from railenv.measurement import Recording, measure
+from railenv.modal import energy_share
 from railenv.sensors import Layout, candidate_sites, resolve_layout
 
 
@@ -172,8 +173,7 @@ def unmodelled_modes(vehicle, mode_shapes: np.ndarray, nominal_dofs) -> np.ndarr
     outside = np.array([name not in nominal for name in vehicle.dof_names])
     if not outside.any() or mode_shapes.shape[1] == 0:
         return np.zeros(mode_shapes.shape[1], dtype=bool)
-    energy = np.diag(vehicle.M)[:, None] * np.abs(mode_shapes) ** 2
-    return energy[outside].sum(axis=0) / energy.sum(axis=0) > UNMODELLED_ENERGY_SHARE
+    return energy_share(vehicle.M, mode_shapes, outside) > UNMODELLED_ENERGY_SHARE
 
 
 def group_diagnostics(group: str, mask: np.ndarray, pairs, mac_matrix, f_ref, z_ref,

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from railenv.evaluation.inputs import FLAT_FRACTION
+from railenv.modal import energy_share
 from railenv.sensors import candidate_sites
 from railenv.vehicles.equipment import EQUIPMENT_PREFIX
 
@@ -46,8 +48,6 @@ BENDING_SEEN_FRACTION = 0.25
 #: Equipment modes are seen when their shape at the channels reaches this fraction of the
 #: mode's largest DOF amplitude.
 EQUIPMENT_SEEN_FRACTION = 0.05
-#: The flat band of the record [fraction of the recorded rate].
-FLAT_FRACTION = 0.4
 
 
 def form_diagnostics(result, recording, scenario, pairs, f_ref, z_ref, target) -> dict:
@@ -117,11 +117,6 @@ def _harmonics(result, recording, scenario, pairs) -> dict:
             "n_oor_lines": len(due)}
 
 
-def _dof_share(vehicle, shapes: np.ndarray, dofs: np.ndarray) -> np.ndarray:
-    energy = np.diag(vehicle.M)[:, None] * np.abs(shapes) ** 2
-    return energy[dofs].sum(axis=0) / np.maximum(energy.sum(axis=0), 1e-300)
-
-
 def _bending(vehicle, shapes, f_ref, z_ref, pairs, modal, c_truth, used) -> dict:
     none = {"bending_seen": np.nan, "bending_identified": np.nan,
             "bending_frequency_error": np.nan, "bending_damping_error": np.nan}
@@ -129,7 +124,7 @@ def _bending(vehicle, shapes, f_ref, z_ref, pairs, modal, c_truth, used) -> dict
     if name not in vehicle.dof_names or c_truth is None or shapes.shape[1] == 0:
         return none
     dof = np.array([d == name for d in vehicle.dof_names])
-    share = _dof_share(vehicle, shapes, dof)
+    share = energy_share(vehicle.M, shapes, dof)
     r = int(np.argmax(share))
     if share[r] < 0.5 or f_ref[r] >= BENDING_MAX_HZ:
         return none
@@ -151,7 +146,7 @@ def _equipment(vehicle, shapes, pairs, c_truth) -> dict:
     dofs = np.array([d.startswith(EQUIPMENT_PREFIX) for d in vehicle.dof_names])
     if not dofs.any() or c_truth is None or shapes.shape[1] == 0:
         return {"equipment_seen": np.nan, "equipment_identified": np.nan}
-    modes = np.flatnonzero(_dof_share(vehicle, shapes, dofs) > 0.5)
+    modes = np.flatnonzero(energy_share(vehicle.M, shapes, dofs) > 0.5)
     if modes.size == 0:
         return {"equipment_seen": np.nan, "equipment_identified": np.nan}
     at_channels = np.abs(c_truth @ shapes[:, modes]).max(axis=0)

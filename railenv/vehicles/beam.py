@@ -481,18 +481,19 @@ def _hermite(xi: np.ndarray, h: np.ndarray) -> np.ndarray:
                      3.0 * xi2 - 2.0 * xi3, h * (xi3 - xi2)], axis=-1)
 
 
-def _locate(section: BeamSection, name: str, x_m: object) -> tuple[np.ndarray, np.ndarray]:
-    """Element index and ξ in [0, 1] of each x (array of any shape), checked to lie on it."""
+def _locate(node_x_m: np.ndarray, name: str, x_m: object
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Element index, element length h and ξ in [0, 1] of each x (array of any shape) on a
+    beam with nodes at ``node_x_m``, checked to lie on it."""
     x = as_finite_array(name, x_m)
-    low, high = section.node_x_m[0], section.node_x_m[-1]
+    low, high = node_x_m[0], node_x_m[-1]
     outside = (x < low) | (x > high)
     if np.any(outside):
         raise RailenvValueError(f"{name}={float(x[outside].ravel()[0])!r} must lie on the "
                                 f"beam, in [{float(low)}, {float(high)}] m")
-    element = np.clip(np.searchsorted(section.node_x_m, x, side="right") - 1, 0,
-                      section.n_elements - 1)
-    h = section.element_length_m[element]
-    return element, (x - section.node_x_m[element]) / h
+    element = np.clip(np.searchsorted(node_x_m, x, side="right") - 1, 0, node_x_m.size - 2)
+    h = node_x_m[element + 1] - node_x_m[element]
+    return element, h, (x - node_x_m[element]) / h
 
 
 def _add_elements(matrix: np.ndarray, blocks: np.ndarray, dofs_per_node: int) -> None:
@@ -556,13 +557,12 @@ def bending_row(section: BeamSection, x_m: float) -> np.ndarray:
 def _hermite_rows(section: BeamSection, name: str, x_m: object) -> np.ndarray:
     """Rows N(x) of :func:`bending_row` for each x (shape (n_x,)), shape (n_x, 2 n_nodes);
     a scalar x gives one row, shape (2 n_nodes,)."""
-    element, xi = _locate(section, name, x_m)
+    element, h, xi = _locate(section.node_x_m, name, x_m)
     scalar = element.ndim == 0
-    element, xi = np.atleast_1d(element), np.atleast_1d(xi)
+    element, h, xi = np.atleast_1d(element), np.atleast_1d(h), np.atleast_1d(xi)
     rows = np.zeros((element.size, 2 * section.n_nodes))
     columns = 2 * element[:, None] + np.arange(4)[None, :]
-    rows[np.arange(element.size)[:, None], columns] = _hermite(
-        xi, section.element_length_m[element])
+    rows[np.arange(element.size)[:, None], columns] = _hermite(xi, h)
     return rows[0] if scalar else rows
 
 
@@ -642,7 +642,7 @@ def torsion_row(section: BeamSection, x_m: float) -> np.ndarray:
 
 
 def _linear_row(section: BeamSection, name: str, x_m: float) -> np.ndarray:
-    element, xi = _locate(section, name, x_m)
+    element, _, xi = _locate(section.node_x_m, name, x_m)
     row = np.zeros(section.n_nodes)
     row[int(element):int(element) + 2] = (1.0 - xi, xi)
     return row
@@ -750,15 +750,7 @@ class BeamModes:
         x = np.atleast_1d(x)
         if x.ndim != 1:
             raise RailenvValueError(f"x_m must be a number or a 1-D array, got shape {x.shape}")
-        low, high = self.node_x_m[0], self.node_x_m[-1]
-        outside = (x < low) | (x > high)
-        if np.any(outside):
-            raise RailenvValueError(f"x_m={float(x[outside][0])!r} must lie on the beam, in "
-                                    f"[{float(low)}, {float(high)}] m")
-        element = np.clip(np.searchsorted(self.node_x_m, x, side="right") - 1, 0,
-                          self.node_x_m.size - 2)
-        h = self.node_x_m[element + 1] - self.node_x_m[element]
-        xi = (x - self.node_x_m[element]) / h
+        element, h, xi = _locate(self.node_x_m, "x_m", x)
         if self.kind == "torsion":
             values = (1.0 - xi) * self.shapes[:, element] + xi * self.shapes[:, element + 1]
         else:

@@ -121,11 +121,7 @@ class VehicleBuilder:
         contact_index = {c.name: j for j, c in enumerate(self._contacts)}
 
         def row(point: BodyPoint) -> np.ndarray:
-            body = bodies[point.body]
-            out = np.zeros(n)
-            for dof, gain in body.point_gains(point.x_m, point.y_m).items():
-                out[index[f"{body.name}.{dof}"]] = gain
-            return out
+            return point_row(bodies, index, point)
 
         mass = np.diag([bodies[name.split(".")[0]].inertia(name.split(".")[1])
                         for name in dof_names])
@@ -163,6 +159,15 @@ class VehicleBuilder:
             rail_velocity_gain=t1, rail_displacement_gain=t2, dof_names=dof_names,
             parameters=parameters,
         )
+
+
+def point_row(bodies: dict, index: dict, point: BodyPoint) -> np.ndarray:
+    """Vertical displacement of a body point per unit of each DOF, shape (n_dof,): the row r
+    of the assembly (``bodies`` name -> body, ``index`` DOF name -> position)."""
+    out = np.zeros(len(index))
+    for dof, gain in bodies[point.body].point_gains(point.x_m, point.y_m).items():
+        out[index[f"{point.body}.{dof}"]] = gain
+    return out
 
 
 def mirrored(vehicle: VehicleModel) -> VehicleModel:

@@ -44,7 +44,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, check_known_names
-from railenv.vehicles.builder import VehicleBuilder
+from railenv.vehicles.builder import VehicleBuilder, point_row
 from railenv.vehicles.components import BodyPoint
 from railenv.vehicles.model import VehicleModel
 
@@ -315,12 +315,6 @@ def key_parts(vehicle: VehicleModel) -> dict[str, tuple[np.ndarray, ...]]:
         return [np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n_c)),
                 np.zeros((n, n_c))]
 
-    def row(point) -> np.ndarray:
-        out = np.zeros(n)
-        for dof, gain in bodies[point.body].point_gains(point.x_m, point.y_m).items():
-            out[index[f"{point.body}.{dof}"]] = gain
-        return out
-
     out = {}
     for b in vehicle.bodies:
         for f, dof in zip(_BODY_FIELDS, ("bounce", "pitch", "roll"), strict=True):
@@ -338,9 +332,9 @@ def key_parts(vehicle: VehicleModel) -> dict[str, tuple[np.ndarray, ...]]:
                 part[slot][i, i] = value
                 out[f"{b.name}.{mode.name}.{f}"] = part
     for e in vehicle.elements:
-        upper = row(e.upper)
+        upper = point_row(bodies, index, e.upper)
         on_rail = not isinstance(e.lower, BodyPoint)
-        relative = upper if on_rail else upper - row(e.lower)
+        relative = upper if on_rail else upper - point_row(bodies, index, e.lower)
         outer = np.outer(relative, relative)
         for f, slot, rail_slot in (("stiffness_n_per_m", 2, 4), ("damping_ns_per_m", 1, 3)):
             value = getattr(e, f)
