@@ -24,6 +24,7 @@ import numpy as np
 from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, file_error
 from railenv.vehicles.components import BodyPoint
 from railenv.vehicles.equipment import EQUIPMENT_PREFIX
+from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
 from railenv.vehicles.model import VehicleModel
 from railenv.vehicles.presets import BODY_OVERHANG_M
 
@@ -199,8 +200,9 @@ def _build_catalogue(vehicle: VehicleModel, axes: tuple[str, ...],
                           rail))
     axle_of_x = {round(c.x_m, 9): c.axle for c in vehicle.contacts}
     wheel_bodies = set(wheels.values())
+    # boxes on mounts have sites of their own class; an estimator's attached oscillators none
     frames = [b for b in vehicle.bodies if b.name != "body" and b.name not in wheel_bodies
-              and not b.name.startswith(EQUIPMENT_PREFIX)]
+              and not b.name.startswith((EQUIPMENT_PREFIX, ATTACHED_PREFIX))]
     for frame in frames:
         points = {(frame.x_m, frame.y_m)}
         for element in vehicle.elements:

@@ -142,7 +142,7 @@ def test_rigid_fit_of_a_flexible_body_is_flagged_and_the_bending_is_found():
     assert abs(strongest.f_hz - 9.3) < 0.8
     assert all(sites[c].startswith("body") for c in strongest.channels[:2])
     assert "unmodelled dynamics near" in result.update.modal.message
-    assert [k for k, _ in result.residual_dofs] == ["bending"]
+    assert [k for k, *_ in result.residual_dofs] == ["bending"]
     modal = result.update.modal
     elastic = [i for i, k in enumerate(modal.kinds) if k == "elastic"]
     assert len(elastic) == 1
@@ -168,3 +168,37 @@ def test_the_rigid_truth_passes_and_gets_no_residual_dof():
     assert result.nominal_adequacy.adequate and result.residual_dofs == ()
     assert "unmodelled" not in result.update.modal.message
     assert set(result.update.modal.kinds) == {"rigid"}
+
+
+def test_a_box_on_mounts_is_found_by_an_attached_oscillator():
+    """A 3 t box on four 8 Hz mounts (bounce, pitch and roll; ζ 10 %) at x = 3.7 m under a
+    rigid body: the estimator's attached oscillator is one point mass on one mount, placed
+    on a grid between the pivots. The nominal model is flagged near the box's bounce; one
+    attached DOF is added on the box's side of the body; the box's bounce (8.39 Hz) is
+    reported as "attached" within 1 % in frequency and 25 % in damping, and every rigid mode
+    of the truth below 10 Hz within 1.5 % (measured: 0.2 %, 13 %, 0.8 % at worst)."""
+    from railenv.vehicles.equipment import MountedEquipment, with_equipment
+
+    nominal = full_car_17dof()
+    box = MountedEquipment("equipment1", 3000.0, 3.7, 0.2, 2.5, 1.2, 8.0, 0.1)
+    truth = with_equipment(nominal, box)
+    sites = railenv.Layout.preset("augmented", nominal).sites
+    result = run(truth, nominal, sites)
+    assert not result.nominal_adequacy.adequate
+    assert [k for k, *_ in result.residual_dofs] == ["attached"]
+    assert result.residual_dofs[0][2] > 0  # the front half, where the box hangs
+    modal = result.update.modal
+    assert "residual attached-oscillator modes identified at" in modal.message
+    true_modes = truth.modes()
+    own = np.array([d.startswith("equipment1") for d in truth.dof_names])
+    share = railenv.modal.energy_share(truth.M, true_modes.mode_shapes, own)
+    bounce = int(np.argmax(share * (true_modes.frequencies_hz < 12)))
+    attached = [i for i, k in enumerate(modal.kinds) if k == "attached"]
+    assert len(attached) == 1
+    assert modal.frequencies_hz[attached[0]] == pytest.approx(
+        true_modes.frequencies_hz[bounce], rel=0.01)
+    assert modal.damping_ratios[attached[0]] == pytest.approx(
+        true_modes.damping_ratios[bounce], rel=0.25)
+    for i in np.flatnonzero((true_modes.frequencies_hz < 10) & (share < 0.5)):
+        found = np.min(np.abs(modal.frequencies_hz - true_modes.frequencies_hz[i]))
+        assert found / true_modes.frequencies_hz[i] < 0.015

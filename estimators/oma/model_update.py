@@ -60,7 +60,8 @@ from railenv.track.input_psd import input_structure
 from railenv.vehicles.parameter_groups import (
     PARAMETER_KINDS,
     group_matrices,
-    is_elastic_set,
+    ATTACHED_PREFIX,
+    is_residual_set,
     key_group,
 )
 
@@ -74,9 +75,10 @@ OFFSET_PRIOR_M = 0.1
 #: A parameter (or a mode's frequency) is observed when the data shrink its prior std below
 #: this fraction.
 OBSERVED_FRACTION = 0.5
-#: Least prior std of the log modal mass, stiffness and damping of elastic DOFs: a residual
-#: DOF (:mod:`estimators.oma.residual_dofs`) starts from a generic uniform beam, so the
-#: prior must not hold it there (0.5: a factor 1.65 at one std).
+#: Least prior std of the log modal mass, stiffness and damping of residual DOFs (elastic
+#: modes and attached oscillators): a residual DOF (:mod:`estimators.oma.residual_dofs`)
+#: starts from a generic uniform beam or a guessed mass, so the prior must not hold it there
+#: (0.5: a factor 1.65 at one std).
 ELASTIC_PRIOR_STD = 0.5
 #: A mode of the updated model is reported as "elastic" when more than this fraction of its
 #: kinetic energy is in the bodies' elastic DOFs.
@@ -374,7 +376,7 @@ def _problem(spectra, vehicle, speed_mps, observation, rail_observation, setting
         raise EstimatorValueError("fit_groups is empty; give at least one group to fit")
     fitted = np.array([split.groups.index(g) for g in fit_groups], dtype=int)
     additive = split.nominal[fitted] == 0.0
-    elastic = np.array([is_elastic_set(g) for g in fit_groups], dtype=bool)
+    elastic = np.array([is_residual_set(g) for g in fit_groups], dtype=bool)
     parameters = FittedParameters(
         split.nominal, fitted, additive,
         None if prior_std is None else np.where(
@@ -529,11 +531,17 @@ def _modes_with_uncertainty(split, scales, parameters, covariances, vehicle, c, 
 
 
 def _mode_kinds(vehicle, mass: np.ndarray, phi: np.ndarray) -> tuple[str, ...]:
-    """"elastic" for modes with more than :data:`ELASTIC_ENERGY_FRACTION` of their kinetic
-    energy (:func:`railenv.modal.energy_share`) in elastic DOFs, "rigid" for the others."""
-    rigid = {f"{b.name}.{d}" for b in vehicle.bodies for d in b.dofs}
-    elastic = np.array([name not in rigid for name in vehicle.dof_names])
-    if not elastic.any():
-        return ("rigid",) * phi.shape[1]
-    share = energy_share(mass, phi, elastic)
-    return tuple("elastic" if s > ELASTIC_ENERGY_FRACTION else "rigid" for s in share)
+    """Per mode, where more than :data:`ELASTIC_ENERGY_FRACTION` of its kinetic energy
+    (:func:`railenv.modal.energy_share`) is: "elastic" (the bodies' elastic DOFs),
+    "attached" (attached oscillators, bodies named ``"attached…"``) or else "rigid"."""
+    rigid = {f"{b.name}.{d}" for b in vehicle.bodies for d in b.dofs
+             if not b.name.startswith(ATTACHED_PREFIX)}
+    attached = np.array([name.startswith(ATTACHED_PREFIX) for name in vehicle.dof_names])
+    elastic = np.array([name not in rigid for name in vehicle.dof_names]) & ~attached
+    kinds = ["rigid"] * phi.shape[1]
+    for label, dofs in (("elastic", elastic), ("attached", attached)):
+        if dofs.any():
+            share = energy_share(mass, phi, dofs)
+            kinds = [label if s > ELASTIC_ENERGY_FRACTION else k
+                     for k, s in zip(kinds, share, strict=True)]
+    return tuple(kinds)

@@ -6,10 +6,12 @@ towards it. :func:`update_with_residual_dofs` therefore
 
 1. updates the nominal model (:func:`estimators.oma.update_model`) and tests it
    (:func:`estimators.oma.adequacy.model_adequacy`);
-2. while the test fails, gives the car body one more *generic* elastic DOF — the free–free
-   mode of a *uniform* beam of the body's mass and length, bending or torsion, started at the
-   frequency of the strongest unexplained excess — and refits everything, the DOF's modal
-   mass, stiffness and damping included, from the previous fit;
+2. while the test fails, gives the car body one more *generic* DOF — the free–free mode of a
+   *uniform* beam of the body's mass and length, bending or torsion, or a point mass on one
+   vertical mount under the body (an *attached oscillator*, for equipment on resilient
+   mounts) — started at the frequency of the strongest unexplained excess, and refits
+   everything, the DOF's modal mass, stiffness and damping (or mass, mount stiffness and
+   damping) included, from the previous fit;
 3. keeps the model with the smallest Bayesian information criterion
 
        BIC = χ²/κ + p ln(n/κ),
@@ -25,10 +27,13 @@ door cut-outs, bolted equipment), which is what the fitted modal mass absorbs.
 
 Where a new DOF starts: at the peak of the measured auto-spectra of the region's channels
 within ±:data:`PEAK_SEARCH_FRACTION` of the region's strongest line (the misfit's own peak is
-pulled off the resonance by the rigid modes the fit moved towards it). Which kind, bending or
-torsion: the one whose shape at the car-body channels best matches (MAC) the dominant
-singular vector of the measured spectral matrix there — a car body's torsion moves its left
-and right sides in opposite phase, bending in phase.
+pulled off the resonance by the rigid modes the fit moved towards it). Which kind: the kinds
+are refitted in the order of their start's data cost, and the first that lowers the BIC is
+kept (shapes alone cannot tell them apart on a layout with car-body sites at its ends only:
+bending and an oscillator near the centre both move the two ends in phase). An attached oscillator is placed where its mode
+explains the excess power: of :data:`ATTACHED_POSITIONS` positions between the bogie pivots,
+the one whose |C φ| on the car-body channels best matches (MAC) the square root of the
+measured minus the fitted auto-spectra near the start frequency.
 """
 
 from __future__ import annotations
@@ -52,11 +57,27 @@ from estimators.oma.model_update import (
     update_model,
 )
 from estimators.spectra import SpectralMatrix
+from railenv.modal import energy_share, modal_analysis
+from railenv.vehicles.equipment import with_attached_oscillator
 from railenv.vehicles.flexible import uniform_body_modes, with_flexible_body
+from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
 from railenv.vehicles.presets import BODY_OVERHANG_M
 
 #: Most residual DOFs added to the car body.
 MAX_RESIDUAL_DOFS = 2
+#: Kinds of residual DOF: a uniform beam's bending or torsion, or a point mass on a mount.
+RESIDUAL_KINDS = ("bending", "torsion", "attached")
+#: Start mass of an attached oscillator, as a fraction of the car body's mass (underfloor
+#: boxes weigh 1–10 % of a coach body); :data:`HEAVY_START` times it is probed too.
+ATTACHED_START_FRACTION = 0.04
+#: Damping ratio an attached oscillator starts from (rubber mounts: 5–15 %).
+ATTACHED_START_DAMPING = 0.08
+#: Half-width of the band, as a fraction of the start frequency, whose excess power places an
+#: attached oscillator.
+EXCESS_FRACTION = 0.03
+#: Positions an attached oscillator is tried at, between the bogie pivots (underfloor
+#: equipment hangs between the bogies): this many, evenly spaced, pivots included.
+ATTACHED_POSITIONS = 9
 #: Damping ratio a new residual DOF starts from.
 START_DAMPING_RATIO = 0.02
 #: Lowest frequency a residual DOF is started at [Hz] (below it the misfit is the rigid
@@ -98,8 +119,9 @@ class ResidualUpdate:
         The chosen model's update (its ``modal`` estimate, with ``kinds`` "elastic" for the
         modes mostly in the added DOFs, ``adequacy`` the chosen model's test and
         ``settings["nominal_adequacy"]`` the nominal one's).
-    residual_dofs : tuple of (str, float)
-        (kind, start frequency [Hz]) of the DOFs the chosen model has.
+    residual_dofs : tuple of (str, float, float or None)
+        (kind, start frequency [Hz], position x [m] of an attached oscillator, None for the
+        beam kinds) of the DOFs the chosen model has.
     candidates : tuple of dict
         Every model tried: its DOFs, BIC, data cost, adequacy statistic and evaluations.
     """
@@ -127,16 +149,35 @@ def body_length_m(vehicle) -> float:
 
 
 def generic_body_modes(vehicle, dofs) -> tuple:
-    """Uniform-beam elastic modes of the car body for ``dofs``, a sequence of (kind, f_hz)
-    with kind "bending" or "torsion" (at most one torsion)."""
+    """Uniform-beam elastic modes of the car body for the "bending" and "torsion" entries of
+    ``dofs``, a sequence of (kind, f_hz, x_m) (at most one torsion)."""
     body = vehicle.body(BODY)
-    bending = tuple(sorted(f for kind, f in dofs if kind == "bending"))
-    torsion = [f for kind, f in dofs if kind == "torsion"]
+    bending = tuple(sorted(f for kind, f, _ in dofs if kind == "bending"))
+    torsion = [f for kind, f, _ in dofs if kind == "torsion"]
     if len(torsion) > 1:
         raise EstimatorValueError(f"dofs={dofs!r}: at most one torsion DOF")
     return uniform_body_modes(body, body_length_m(vehicle), bending_hz=bending,
                               torsion_hz=torsion[0] if torsion else None,
                               damping_ratio=START_DAMPING_RATIO, n_elements=40)
+
+
+def residual_vehicle(vehicle, dofs):
+    """The nominal ``vehicle`` with the residual DOFs ``dofs`` (kind, f_hz, x_m): the beam
+    kinds as the car body's elastic modes (:func:`generic_body_modes`), then each attached
+    oscillator, ``"attached<i>"``, of :data:`ATTACHED_START_FRACTION` of the body's mass at
+    x_m, bouncing at f_hz on its mount with ζ = :data:`ATTACHED_START_DAMPING`."""
+    unknown = [kind for kind, _, _ in dofs if kind not in RESIDUAL_KINDS]
+    if unknown:
+        raise EstimatorValueError(f"residual DOF kinds {unknown} are not in {RESIDUAL_KINDS}")
+    out = vehicle
+    if any(kind != "attached" for kind, _, _ in dofs):
+        out = with_flexible_body(vehicle, generic_body_modes(vehicle, dofs), BODY)
+    mass = ATTACHED_START_FRACTION * vehicle.body(BODY).mass_kg
+    attached = [(f, x) for kind, f, x in dofs if kind == "attached"]
+    for i, (f_hz, x_m) in enumerate(attached, start=1):
+        out = with_attached_oscillator(out, f"{ATTACHED_PREFIX}{i}", mass, x_m, f_hz,
+                                       ATTACHED_START_DAMPING, body=BODY)
+    return out
 
 
 def adequacy_of(update: ModelUpdate, spectra: SpectralMatrix) -> ModelAdequacy:
@@ -209,23 +250,24 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
         if current_test.adequate:
             break
         kinds = ["bending"] + (["torsion"] if can_twist and
-                               not any(k == "torsion" for k, _ in dofs) else [])
+                               not any(k == "torsion" for k, _, _ in dofs) else []) \
+            + ["attached"]
         accepted = None
         for region, f_start in _regions_to_try(current_test, dofs, spectra):
             strong = region.z > STRONG_MISFIT * current_test.threshold
-            for option in _kind_options(spectra, vehicle, observe, dofs, f_start, kinds):
-                trial = _refit(spectra, speed_mps, settings, current, dofs, option,
-                               gate=bool(dofs) and not strong)
-                if trial is None:
+            options = [_probed(spectra, speed_mps, settings, current, option)
+                       for option in _kind_options(spectra, vehicle, observe, dofs, f_start,
+                                                   kinds, current)]
+            for option in sorted(options, key=lambda o: o[0]):
+                if bool(dofs) and not strong and not option[0] < current.info["data_cost"]:
                     continue
-                test = adequacy_of(trial[1], spectra)
-                bic = information_criterion(trial[1])
-                candidates.append(_row(trial[0], trial[1], bic, test))
-                if bic < best_bic:
-                    accepted = (*trial, test, bic)
+                scored = _scored(_refit(spectra, speed_mps, settings, option), spectra,
+                                 candidates)
+                if scored[3] < best_bic:
+                    accepted = scored
                     break
             if accepted is not None or not dofs:
-                break  # the first DOF: the strongest region, each kind; then give up
+                break  # the first DOF: the strongest region only; then give up
         if accepted is None:
             break
         dofs, best, best_test, best_bic = accepted
@@ -238,6 +280,15 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
     return ResidualUpdate(best, dofs, tuple(candidates))
 
 
+def _scored(trial, spectra, candidates) -> tuple:
+    """(dofs, update, test, BIC) of a refit, recorded among the candidates."""
+    dofs, update = trial
+    test = adequacy_of(update, spectra)
+    bic = information_criterion(update)
+    candidates.append(_row(dofs, update, bic, test))
+    return dofs, update, test, bic
+
+
 def adequacy_message(nominal: ModelAdequacy, final: ModelAdequacy, modal, channel_names
                      ) -> str:
     """What the tests found: "" when the nominal model explains the data; otherwise its
@@ -245,10 +296,11 @@ def adequacy_message(nominal: ModelAdequacy, final: ModelAdequacy, modal, channe
     if nominal.adequate:
         return ""
     out = "nominal " + nominal.message(channel_names)
-    added = [f"{f:.3g} Hz" for f, k in zip(modal.frequencies_hz, modal.kinds, strict=True)
-             if k == "elastic"]
-    if added:
-        out += f"; residual car-body modes identified at {', '.join(added)}"
+    for kind, label in (("elastic", "car-body"), ("attached", "attached-oscillator")):
+        added = [f"{f:.3g} Hz" for f, k in zip(modal.frequencies_hz, modal.kinds,
+                                                  strict=True) if k == kind]
+        if added:
+            out += f"; residual {label} modes identified at {', '.join(added)}"
     if not final.adequate:
         out += "; still " + final.message(channel_names)
     return out
@@ -272,7 +324,7 @@ def _regions_to_try(test: ModelAdequacy, dofs, spectra) -> list:
         if region.z <= 0 or region.f_hz < MIN_RESIDUAL_HZ:
             continue
         f_start = _start_frequency(spectra, region, dofs)
-        if all(abs(f_start - f) > 0.05 * f for _, f in dofs):
+        if all(abs(f_start - f) > 0.05 * f for _, f, _ in dofs):
             out.append((region, f_start))
         if len(out) == REGION_ATTEMPTS:
             break
@@ -288,7 +340,7 @@ def _start_frequency(spectra: SpectralMatrix, region, dofs=()) -> float:
     ±PEAK_SEARCH_FRACTION of its strongest line, away (3 %) from the DOFs already added [Hz]."""
     f = spectra.f_hz
     near = np.abs(f - region.f_hz) <= PEAK_SEARCH_FRACTION * region.f_hz
-    for _, f_dof in dofs:
+    for _, f_dof, _ in dofs:
         near &= np.abs(f - f_dof) > 0.03 * f_dof
     near = np.flatnonzero(near)
     if near.size == 0:
@@ -298,57 +350,105 @@ def _start_frequency(spectra: SpectralMatrix, region, dofs=()) -> float:
     return float(f[near[int(np.argmax(total))]])
 
 
-def _dominant_shape(spectra: SpectralMatrix, f_hz: float, channels: np.ndarray) -> np.ndarray:
-    """First singular vector of the measured spectral matrix of ``channels`` at ``f_hz``."""
-    line = int(np.argmin(np.abs(spectra.f_hz - f_hz)))
-    block = spectra.S[line][np.ix_(channels, channels)]
-    u, _, _ = np.linalg.svd(block)
-    return u[:, 0]
-
-
 def _mac(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(np.vdot(a, b)) ** 2 / max(np.vdot(a, a).real * np.vdot(b, b).real,
                                                     1e-300))
 
 
-def _kind_options(spectra, vehicle, observe, dofs, f_start, kinds) -> list:
-    """(MAC, dofs, vehicle, C, E) per kind of a new DOF at ``f_start``, best MAC with the
-    measured shape on the car-body channels first (module docstring)."""
+def _kind_options(spectra, vehicle, observe, dofs, f_start, kinds, current) -> list:
+    """(dofs, vehicle, C, E) per kind of a new DOF at ``f_start`` (``current``: the update
+    it is added to, whose excess power places an attached oscillator)."""
     options = []
     for kind in kinds:
-        dofs_new = (*dofs, (kind, f_start))
+        if kind == "attached":
+            option = _attached_option(spectra, vehicle, observe, dofs, f_start, current)
+            if option is not None:
+                options.append(option[1:])
+            continue
+        dofs_new = (*dofs, (kind, f_start, None))
         try:
-            flexible = with_flexible_body(vehicle, generic_body_modes(vehicle, dofs_new), BODY)
+            flexible = residual_vehicle(vehicle, dofs_new)
         except ValueError:
             continue
-        c, e = observe(flexible)
-        column = c[:, flexible.dof_names.index(f"{BODY}.{kind}"
-                                               f"{sum(k == kind for k, _ in dofs_new)}")]
-        on_body = np.flatnonzero(np.abs(column) > 1e-9)
-        mac = 0.0 if on_body.size < 2 else _mac(column[on_body],
-                                                _dominant_shape(spectra, f_start, on_body))
-        options.append((mac, dofs_new, flexible, c, e))
-    return sorted(options, key=lambda o: -o[0])
+        options.append((dofs_new, flexible, *observe(flexible)))
+    return options
 
 
-def _refit(spectra, speed_mps, settings, previous, dofs, option, gate: bool):
-    """(dofs, refitted update) of one kind option: started at the uniform beam's modal mass
-    or :data:`HEAVY_START` times it, whichever start costs less (the first that lowers the
-    cost); None when ``gate`` and the best start does not lower the cost."""
-    _, dofs_new, flexible, c, e = option
+def attached_positions(vehicle) -> np.ndarray:
+    """The :data:`ATTACHED_POSITIONS` positions [m] an attached oscillator is tried at: evenly
+    between the car body's outermost bogie pivots (its suspension points), or between the
+    outermost axles when it has no bogies."""
+    x = [e.lower.x_m if getattr(e.lower, "body", None) == BODY else e.upper.x_m
+         for e in vehicle.elements
+         if BODY in (getattr(e.upper, "body", None), getattr(e.lower, "body", None))
+         and not str(getattr(e.upper, "body", "")).startswith(ATTACHED_PREFIX)]
+    if not x:
+        x = [c.x_m for c in vehicle.contacts]
+    return np.linspace(min(x), max(x), ATTACHED_POSITIONS)
+
+
+def _attached_option(spectra, vehicle, observe, dofs, f_start, current):
+    """(MAC, dofs, vehicle, C, E) of an attached oscillator at ``f_start``, placed where its
+    mode explains the excess power: the position (:func:`attached_positions`) whose model
+    mode with most energy in the oscillator has |C φ| on the car-body channels best matching
+    (MAC) √(excess), the measured minus the current fit's auto-spectra (floored at 0)
+    averaged over ±:data:`EXCESS_FRACTION` of ``f_start``. The phase-free match resolves
+    which end the oscillator is nearer from the excess's front–rear ratio."""
+    n_attached = sum(k == "attached" for k, _, _ in dofs)
+    name = f"{ATTACHED_PREFIX}{n_attached + 1}.bounce"
+    f_fit = current.input_f_hz
+    near = np.abs(f_fit - f_start) <= EXCESS_FRACTION * f_start
+    if not near.any():
+        near = np.abs(f_fit - f_start) == np.min(np.abs(f_fit - f_start))
+    excess = np.maximum(current.info["measured_auto"][near]
+                        - current.info["model_auto"][near], 0.0).mean(axis=0)
+    c_nominal, _ = observe(vehicle)
+    on_body = np.flatnonzero(np.abs(c_nominal[:, vehicle.dof_names.index(f"{BODY}.bounce")])
+                             > 1e-9)
+    if on_body.size < 2 or not np.any(excess[on_body] > 0):
+        return None
+    target = np.sqrt(excess[on_body])
+    best = None
+    for x_m in attached_positions(vehicle):
+        dofs_new = (*dofs, ("attached", f_start, float(x_m)))
+        try:
+            candidate = residual_vehicle(vehicle, dofs_new)
+        except ValueError:
+            continue
+        c, e = observe(candidate)
+        modes = modal_analysis(candidate.M, candidate.C, candidate.K, candidate.dof_names)
+        own = np.array([d == name for d in candidate.dof_names])
+        share = energy_share(candidate.M, modes.mode_shapes, own)
+        shape = np.abs(c[on_body] @ modes.mode_shapes[:, int(np.argmax(share))])
+        mac = _mac(shape, target)
+        if best is None or mac > best[0]:
+            best = (mac, dofs_new, candidate, c, e)
+    return best
+
+
+def _probed(spectra, speed_mps, settings, previous, option) -> tuple:
+    """(start cost, dofs, vehicle, C, E, start scales) of one kind option: its start at the
+    generic DOF's modal mass (or mass), or at :data:`HEAVY_START` times it with its stiffness
+    and damping scaled alike (the same frequency and damping ratio, a weaker mode), whichever
+    costs less (the second only when the first does not lower the cost)."""
+    dofs_new, flexible, c, e = option
     start = _start_scales(previous)
-    mass_key = _mass_set(flexible, dofs_new, settings)
+    own_sets = _newest_sets(flexible, dofs_new, settings)
     probes = []
     for factor in (1.0, HEAVY_START):
-        trial_start = {**start, mass_key: factor}
+        trial_start = {**start, **dict.fromkeys(own_sets, factor)}
         cost = start_data_cost(spectra, flexible, speed_mps, c, rail_observation=e,
                                settings=settings, start_scales=trial_start)
         probes.append((cost, trial_start))
         if cost < previous.info["data_cost"]:
             break
-    best_probe, trial_start = min(probes, key=lambda p: p[0])
-    if gate and not best_probe < previous.info["data_cost"]:
-        return None
+    cost, trial_start = min(probes, key=lambda p: p[0])
+    return cost, dofs_new, flexible, c, e, trial_start
+
+
+def _refit(spectra, speed_mps, settings, probed) -> tuple:
+    """(dofs, update) of a probed option refitted for :data:`REFIT_EVALUATIONS`."""
+    _, dofs_new, flexible, c, e, trial_start = probed
     update = update_model(spectra, flexible, speed_mps, c, rail_observation=e,
                           settings=dataclasses.replace(
                               settings, max_nfev=min(settings.max_nfev, REFIT_EVALUATIONS)),
@@ -356,9 +456,17 @@ def _refit(spectra, speed_mps, settings, previous, dofs, option, gate: bool):
     return dofs_new, update
 
 
-def _mass_set(flexible, dofs, settings) -> str:
-    """The fitted set holding the newest residual DOF's modal mass."""
-    if settings.parameterisation == "group":
-        return "elastic_mass"
+def _newest_sets(flexible, dofs, settings) -> tuple:
+    """The fitted sets of the newest residual DOF's mass, stiffness and damping (its groups
+    under the group parameterisation)."""
     kind = dofs[-1][0]
-    return f"{BODY}.{kind}{sum(k == kind for k, _ in dofs)}.modal_mass"
+    if settings.parameterisation == "group":
+        prefix = "attached" if kind == "attached" else "elastic"
+        return tuple(f"{prefix}_{f}" for f in ("mass", "stiffness", "damping"))
+    number = sum(k == kind for k, _, _ in dofs)
+    if kind == "attached":
+        name = f"{ATTACHED_PREFIX}{number}"
+        return (f"{name}.mass_kg", f"{name}_mount.stiffness_n_per_m",
+                f"{name}_mount.damping_ns_per_m")
+    return tuple(f"{BODY}.{kind}{number}.{f}"
+                 for f in ("modal_mass", "modal_stiffness", "modal_damping"))

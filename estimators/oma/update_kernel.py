@@ -225,17 +225,24 @@ class SpectrumModel:
             d_basis = self.source.basis_derivative(b.f_hz, phi)  # (n_phi, n_f, n_b)
             d.append((d_basis @ coef[:n_b])[:, :, None] * p[None])
         d = np.concatenate(d)  # (n_theta, n_f, n_e)
-        flat = d.reshape(d.shape[0], -1)
-        inner_dd = (np.conj(flat) @ flat.T).real
-        gradient = -b.weight**2 * (np.conj(flat) @ error.ravel()).real
-        # ⟨A_k, D_j⟩ of the active linear columns
-        x = np.einsum("fe,jfe->jf", np.conj(p), d).real  # (n_theta, n_f)
+        # Re⟨a, b⟩ of complex vectors is the real dot product of their (re, im) pairs: one
+        # real matrix product on a view, without conjugated copies of D
+        flat = d.reshape(d.shape[0], -1).view(np.float64)
+        inner_dd = flat @ flat.T
+        gradient = -b.weight**2 * (flat @ np.ascontiguousarray(error).reshape(-1).view(
+            np.float64))
+        # per line: Re⟨p_f, D_jf⟩ (⟨A_k, D_j⟩ of the linear columns) and Re⟨D_jf, r_f⟩
+        lines = np.stack([np.ascontiguousarray(p).view(np.float64),
+                          np.ascontiguousarray(error).view(np.float64)], axis=2)
+        # (n_f, 2 n_e, 2) of (re, im) pairs; then (n_f, n_theta, 2)
+        per_line = np.matmul(d.view(np.float64).transpose(1, 0, 2), lines)
+        x = per_line[:, :, 0].T  # (n_theta, n_f)
         a_d = np.concatenate([basis.T @ x.T,
                               np.einsum("fi,jfi->ij", self.noise, d[:, :, b.auto_entries].real)])
         active = coef > 0
         normal = inner_dd
         # per line: −w² (⟨D_f, r_f⟩ − ⟨A, D⟩ᵀ⟨A, A⟩⁻¹ ⟨A_f, r_f⟩) (J = −w P⊥ D, row by row)
-        scores = np.einsum("jfe,fe->jf", np.conj(d), error).real
+        scores = per_line[:, :, 1].T.copy()
         if active.any():
             a_d = a_d[active]
             solve = np.linalg.solve(gram[np.ix_(active, active)], a_d)

@@ -21,6 +21,7 @@ from railenv.errors import RailenvValueError, check_finite, check_positive
 from railenv.vehicles.builder import VehicleBuilder
 from railenv.vehicles.components import BodyPoint, RigidBody, SpringDamper
 from railenv.vehicles.model import VehicleModel
+from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
 
 #: Name prefix of equipment bodies (their sites form the ``equipment`` class).
 EQUIPMENT_PREFIX = "equipment"
@@ -123,7 +124,9 @@ def with_equipment(vehicle: VehicleModel, equipment, *, from_body: bool = True,
             raise RailenvValueError(f"{box.name}.body={box.body!r} is not a body of "
                                     f"{vehicle.name!r} ({sorted(bodies)})")
         if from_body:
-            bodies[box.body] = _without(bodies[box.body], box)
+            bodies[box.body] = _without(bodies[box.body], box.name, box.mass_kg, box.x_m,
+                                        box.y_m, box.pitch_inertia_kgm2,
+                                        box.roll_inertia_kgm2)
     builder = VehicleBuilder.from_vehicle(vehicle, body=lambda b: bodies[b.name], name=name)
     for box in boxes:
         host = bodies[box.body]
@@ -144,27 +147,83 @@ def with_equipment(vehicle: VehicleModel, equipment, *, from_body: bool = True,
     return builder.build(parameters=vehicle.parameters)
 
 
-def _without(body: RigidBody, box: MountedEquipment) -> RigidBody:
-    """``body`` less the box: mass, centre of mass and inertias about the new centre."""
-    rest = body.mass_kg - box.mass_kg
+def with_attached_oscillator(vehicle: VehicleModel, name: str, mass_kg: float, x_m: float,
+                             frequency_hz: float, damping_ratio: float, *, y_m: float = 0.0,
+                             body: str = "body") -> VehicleModel:
+    """``vehicle`` with a point mass on one vertical mount under ``body``: the generic
+    attached oscillator (one bounce DOF) an estimator adds where its model misses a local
+    resonance such as a box on mounts, without knowing the box.
+
+    The mass is taken out of ``body`` (total mass and centre of mass kept, the body's
+    inertias reduced by the point mass's m d²), as a nominal model lumps equipment into it.
+
+    Parameters
+    ----------
+    name : str
+        Must start with ``"attached"`` (:data:`railenv.vehicles.parameter_groups.
+        ATTACHED_PREFIX`), so its mass and mount form the ``attached_*`` parameter groups.
+    mass_kg : float
+        m [kg], > 0.
+    x_m, y_m : float
+        Where it hangs, in the car frame [m].
+    frequency_hz : float
+        Its bounce frequency on the mount with the body held fixed, f [Hz] > 0: the mount's
+        k = m (2π f)².
+    damping_ratio : float
+        ζ of that bounce, in [0, 1): c = 2 ζ √(k m).
+
+    Returns
+    -------
+    VehicleModel
+        DOF ``"<name>.bounce"`` after the others; the mount is ``"<name>_mount"``.
+    """
+    if not isinstance(name, str) or not name.startswith(ATTACHED_PREFIX):
+        raise RailenvValueError(f"name={name!r} must start with {ATTACHED_PREFIX!r}")
+    check_positive(f"{name}.mass_kg", mass_kg)
+    check_positive(f"{name}.frequency_hz", frequency_hz)
+    check_finite(f"{name}.x_m", x_m)
+    check_finite(f"{name}.y_m", y_m)
+    if not 0.0 <= damping_ratio < 1.0:
+        raise RailenvValueError(f"{name}.damping_ratio={damping_ratio!r} must be in [0, 1)")
+    bodies = {b.name: b for b in vehicle.bodies}
+    if name in bodies:
+        raise RailenvValueError(f"{name!r} is already a body of {vehicle.name!r}")
+    if body not in bodies:
+        raise RailenvValueError(f"body={body!r} is not a body of {vehicle.name!r} "
+                                f"({sorted(bodies)})")
+    y_m = y_m if "roll" in bodies[body].dofs else 0.0
+    bodies[body] = _without(bodies[body], name, mass_kg, x_m, y_m, 0.0, 0.0)
+    builder = VehicleBuilder.from_vehicle(vehicle, body=lambda b: bodies[b.name])
+    builder.add_body(RigidBody(name, mass_kg, ("bounce",), x_m=x_m, y_m=y_m))
+    k = mass_kg * (2 * np.pi * frequency_hz) ** 2
+    builder.add_element(SpringDamper(f"{name}_mount", BodyPoint(name, x_m, y_m),
+                                     BodyPoint(body, x_m, y_m), k,
+                                     2 * damping_ratio * np.sqrt(k * mass_kg)))
+    return builder.build(parameters=vehicle.parameters)
+
+
+def _without(body: RigidBody, name: str, mass_kg: float, x_m: float, y_m: float,
+             pitch_inertia_kgm2: float, roll_inertia_kgm2: float) -> RigidBody:
+    """``body`` less a part (mass, position, own inertias): mass, centre of mass and inertias
+    about the new centre."""
+    rest = body.mass_kg - mass_kg
     if rest <= 0.05 * body.mass_kg:
         raise RailenvValueError(
-            f"{box.name}.mass_kg={box.mass_kg} leaves {body.name!r} ({body.mass_kg} kg) with "
+            f"{name}.mass_kg={mass_kg} leaves {body.name!r} ({body.mass_kg} kg) with "
             "less than 5 % of its mass")
-    x_new = (body.mass_kg * body.x_m - box.mass_kg * box.x_m) / rest
-    y_new = (body.mass_kg * body.y_m - box.mass_kg * box.y_m) / rest
+    x_new = (body.mass_kg * body.x_m - mass_kg * x_m) / rest
+    y_new = (body.mass_kg * body.y_m - mass_kg * y_m) / rest
     changes: dict = {"mass_kg": rest, "x_m": x_new, "y_m": y_new}
-    arms = {"pitch_inertia_kgm2": (box.x_m - body.x_m, x_new - body.x_m,
-                                   box.pitch_inertia_kgm2),
-            "roll_inertia_kgm2": (box.y_m - body.y_m, y_new - body.y_m, box.roll_inertia_kgm2)}
+    arms = {"pitch_inertia_kgm2": (x_m - body.x_m, x_new - body.x_m, pitch_inertia_kgm2),
+            "roll_inertia_kgm2": (y_m - body.y_m, y_new - body.y_m, roll_inertia_kgm2)}
     for attr, (arm_box, arm_rest, own) in arms.items():
         total = getattr(body, attr)
         if total is None:
             continue
-        value = total - own - box.mass_kg * arm_box**2 - rest * arm_rest**2
+        value = total - own - mass_kg * arm_box**2 - rest * arm_rest**2
         if value <= 0.05 * total:
             raise RailenvValueError(
-                f"{box.name} (mass {box.mass_kg} kg at x = {box.x_m} m, y = {box.y_m} m) takes "
+                f"{name} (mass {mass_kg} kg at x = {x_m} m, y = {y_m} m) takes "
                 f"more than 95 % of {body.name}.{attr} = {total}")
         changes[attr] = value
     return replace(body, **changes)

@@ -18,6 +18,10 @@ group                    what it scales
 ``elastic_mass``         modal masses of the bodies' elastic modes
 ``elastic_stiffness``    their modal stiffnesses m_η ω²
 ``elastic_damping``      their modal dampings 2 ζ m_η ω
+``attached_mass``        masses of generic attached oscillators (bodies named
+                         ``"attached…"``, an estimator's residual DOFs)
+``attached_stiffness``   k of their mounts
+``attached_damping``     c of their mounts
 =======================  =========================================================
 
 gives M = Σ_g s_g M_g, C = Σ_g s_g C_g, K = Σ_g s_g K_g, T1 = Σ_g s_g T1_g, T2 = Σ_g s_g T2_g
@@ -54,6 +58,12 @@ PARAMETER_GROUPS = ("body_mass", "bogie_mass", "wheel_mass", "primary_stiffness"
 #: Groups of the bodies' elastic modes (present only in flexible models; never scattered by
 #: :func:`scatter_factors`, whose draws stay those of the rigid groups).
 ELASTIC_GROUPS = ("elastic_mass", "elastic_stiffness", "elastic_damping")
+#: Name prefix of the generic attached oscillators an estimator adds as residual DOFs
+#: (:mod:`estimators.oma.residual_dofs`): a point mass on one mount, of unknown mass and
+#: mount stiffness; their masses and mounts form :data:`ATTACHED_GROUPS`.
+ATTACHED_PREFIX = "attached"
+#: Groups of the attached oscillators (never scattered, like :data:`ELASTIC_GROUPS`).
+ATTACHED_GROUPS = ("attached_mass", "attached_stiffness", "attached_damping")
 #: Scale factors are drawn as 1 + σ·N(0, 1) and clipped below at this value.
 MIN_SCALE = 0.2
 
@@ -67,6 +77,8 @@ def body_group(vehicle: VehicleModel, body_name: str) -> str:
     """``body_mass``, ``bogie_mass`` or ``wheel_mass`` for one body of ``vehicle``."""
     if body_name == "body":
         return "body_mass"
+    if body_name.startswith(ATTACHED_PREFIX):
+        return "attached_mass"
     return "wheel_mass" if body_name in _wheel_bodies(vehicle) else "bogie_mass"
 
 
@@ -75,6 +87,8 @@ def element_groups(vehicle: VehicleModel, element) -> tuple[str, str]:
     wheels = _wheel_bodies(vehicle)
     upper = element.upper.body
     lower = element.lower.body if isinstance(element.lower, BodyPoint) else None
+    if upper.startswith(ATTACHED_PREFIX) or (lower or "").startswith(ATTACHED_PREFIX):
+        return "attached_stiffness", "attached_damping"
     if upper in wheels and lower is None:
         return "contact_stiffness", "contact_stiffness"
     if upper == "body" or lower == "body":
@@ -92,13 +106,14 @@ def present_groups(vehicle: VehicleModel) -> tuple[str, ...]:
         if e.damping_ns_per_m:
             found.add(c_group)
     found.update(key_group(vehicle, k) for k in _elastic_keys(vehicle))
-    return tuple(g for g in PARAMETER_GROUPS + ELASTIC_GROUPS if g in found)
+    return tuple(g for g in PARAMETER_GROUPS + ELASTIC_GROUPS + ATTACHED_GROUPS if g in found)
 
 
 def _check_factors(vehicle: VehicleModel, factors: dict) -> dict[str, float]:
     if not isinstance(factors, dict):
         raise RailenvTypeError(f"factors must be a dict group -> scale, got {type(factors)}")
-    check_known_names("parameter group", list(factors), PARAMETER_GROUPS + ELASTIC_GROUPS)
+    check_known_names("parameter group", list(factors),
+                      PARAMETER_GROUPS + ELASTIC_GROUPS + ATTACHED_GROUPS)
     out = {}
     for group, value in factors.items():
         value = float(value)
@@ -119,6 +134,13 @@ _ELASTIC_FIELDS = {"modal_mass": "elastic_mass", "modal_stiffness": "elastic_sti
 def is_elastic_set(name: str) -> bool:
     """True for an elastic group or an elastic mode's parameter key."""
     return name in ELASTIC_GROUPS or name.rsplit(".", 1)[-1] in _ELASTIC_FIELDS
+
+
+def is_residual_set(name: str) -> bool:
+    """True for the parameter sets of an estimator's residual DOFs: elastic modes
+    (:func:`is_elastic_set`) and attached oscillators (:data:`ATTACHED_GROUPS`, or a key of a
+    body or mount named with :data:`ATTACHED_PREFIX`)."""
+    return is_elastic_set(name) or name in ATTACHED_GROUPS or name.startswith(ATTACHED_PREFIX)
 
 
 def _elastic_keys(vehicle: VehicleModel) -> list[str]:
