@@ -24,8 +24,8 @@ import numpy as np
 from railenv.errors import RailenvTypeError, RailenvValueError, check_choice, file_error
 from railenv.vehicles.components import BodyPoint
 from railenv.vehicles.equipment import EQUIPMENT_PREFIX
-from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
 from railenv.vehicles.model import VehicleModel
+from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
 from railenv.vehicles.presets import BODY_OVERHANG_M
 
 COST_CLASSES = ("axle_box", "bogie", "body", "equipment")

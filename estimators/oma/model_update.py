@@ -58,9 +58,9 @@ from railenv.errors import check_choice
 from railenv.modal import energy_share, modal_analysis
 from railenv.track.input_psd import input_structure
 from railenv.vehicles.parameter_groups import (
+    ATTACHED_PREFIX,
     PARAMETER_KINDS,
     group_matrices,
-    ATTACHED_PREFIX,
     is_residual_set,
     key_group,
 )

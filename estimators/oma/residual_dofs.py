@@ -30,10 +30,11 @@ within ±:data:`PEAK_SEARCH_FRACTION` of the region's strongest line (the misfit
 pulled off the resonance by the rigid modes the fit moved towards it). Which kind: the kinds
 are refitted in the order of their start's data cost, and the first that lowers the BIC is
 kept (shapes alone cannot tell them apart on a layout with car-body sites at its ends only:
-bending and an oscillator near the centre both move the two ends in phase). An attached oscillator is placed where its mode
-explains the excess power: of :data:`ATTACHED_POSITIONS` positions between the bogie pivots,
-the one whose |C φ| on the car-body channels best matches (MAC) the square root of the
-measured minus the fitted auto-spectra near the start frequency.
+bending and an oscillator near the centre both move the two ends in phase). An attached
+oscillator is placed where its mode explains the excess power: of
+:data:`ATTACHED_POSITIONS` positions between the bogie pivots, the one whose |C φ| on the
+car-body channels best matches (MAC) the square root of the measured minus the fitted
+auto-spectra near the start frequency.
 """
 
 from __future__ import annotations
