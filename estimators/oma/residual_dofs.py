@@ -40,6 +40,7 @@ auto-spectra near the start frequency.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,12 +153,18 @@ def body_length_m(vehicle) -> float:
 def generic_body_modes(vehicle, dofs) -> tuple:
     """Uniform-beam elastic modes of the car body for the "bending" and "torsion" entries of
     ``dofs``, a sequence of (kind, f_hz, x_m) (at most one torsion)."""
-    body = vehicle.body(BODY)
     bending = tuple(sorted(f for kind, f, _ in dofs if kind == "bending"))
-    torsion = [f for kind, f, _ in dofs if kind == "torsion"]
+    torsion = tuple(f for kind, f, _ in dofs if kind == "torsion")
     if len(torsion) > 1:
         raise EstimatorValueError(f"dofs={dofs!r}: at most one torsion DOF")
-    return uniform_body_modes(body, body_length_m(vehicle), bending_hz=bending,
+    return _uniform_modes(vehicle, bending, torsion)
+
+
+@functools.lru_cache(maxsize=32)
+def _uniform_modes(vehicle, bending: tuple, torsion: tuple) -> tuple:
+    """:func:`generic_body_modes`, cached per model object and frequencies (the kinds and
+    regions tried rebuild the same beams)."""
+    return uniform_body_modes(vehicle.body(BODY), body_length_m(vehicle), bending_hz=bending,
                               torsion_hz=torsion[0] if torsion else None,
                               damping_ratio=START_DAMPING_RATIO, n_elements=40)
 

@@ -286,11 +286,13 @@ def levenberg_marquardt(kernel: SpectrumModel, theta0: np.ndarray, lower: np.nda
         trial_theta = np.clip(theta + step, lower, upper)
         if np.allclose(trial_theta, theta, rtol=0, atol=1e-10):
             return theta, value, n_eval, "step below tolerance"
-        trial = kernel.evaluate(trial_theta, derivatives=True)
+        # the cost alone first: a rejected step then costs no derivatives (a tenth of a full
+        # evaluation); an accepted one gets them at the same θ, the same value
+        trial = kernel.evaluate(trial_theta)
         n_eval += 1
         if trial.cost < value.cost:
             improvement = (value.cost - trial.cost) / max(value.cost, 1e-300)
-            theta, value = trial_theta, trial
+            theta, value = trial_theta, kernel.evaluate(trial_theta, derivatives=True)
             damping = max(damping / 3.0, 1e-9)
             if improvement < ftol:
                 return theta, value, n_eval, "relative cost change below tolerance"

@@ -142,16 +142,20 @@ class TransferDerivative:
         self.left, self.right, self.owners, self.n_fitted = left, right, owners, n_fitted
         self.dense = dense
         self.one_to_one = np.array_equal(owners, np.arange(n_fitted))
+        # owners ascend (the columns are built parameter by parameter): the columns of each
+        # parameter are one contiguous run, summed by one reduceat pass
+        self._starts = np.searchsorted(owners, np.arange(n_fitted))
+        self._owned = np.isin(np.arange(n_fitted), owners)
 
     def per_parameter(self, per_column: np.ndarray) -> np.ndarray:
         """Sum an array over factor columns (axis 0, length R) into parameters (n_fitted)."""
         if self.one_to_one:
             return per_column
-        # a 0/1 owner matrix product (BLAS) instead of an unbuffered np.add.at scatter
-        owner = np.zeros((self.n_fitted, self.owners.size))
-        owner[self.owners, np.arange(self.owners.size)] = 1.0
-        flat = per_column.reshape(per_column.shape[0], -1)
-        return (owner @ flat).reshape(self.n_fitted, *per_column.shape[1:])
+        out = np.zeros((self.n_fitted, *per_column.shape[1:]), per_column.dtype)
+        owned = np.flatnonzero(self._owned)
+        if owned.size:
+            out[owned] = np.add.reduceat(per_column, self._starts[owned], axis=0)
+        return out
 
     def full(self) -> np.ndarray:
         """∂H/∂θ as an array (n_fitted, n_f, n_ch, n_c)."""

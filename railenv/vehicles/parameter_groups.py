@@ -43,6 +43,7 @@ bogies, left and right suspensions then differ) and can move the car body's cent
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -68,9 +69,13 @@ ATTACHED_GROUPS = ("attached_mass", "attached_stiffness", "attached_damping")
 MIN_SCALE = 0.2
 
 
-def _wheel_bodies(vehicle: VehicleModel) -> set[str]:
-    return {b.name for b in vehicle.bodies if b.dofs == ("bounce",) and b.name != "body"
-            and any(isinstance(e.lower, str) and e.upper.body == b.name for e in vehicle.elements)}
+@functools.lru_cache(maxsize=64)
+def _wheel_bodies(vehicle: VehicleModel) -> frozenset[str]:
+    """The wheels' bodies: one-DOF bodies on a rail contact (cached per model object)."""
+    return frozenset(b.name for b in vehicle.bodies
+                     if b.dofs == ("bounce",) and b.name != "body"
+                     and any(isinstance(e.lower, str) and e.upper.body == b.name
+                             for e in vehicle.elements))
 
 
 def body_group(vehicle: VehicleModel, body_name: str) -> str:
