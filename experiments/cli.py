@@ -193,6 +193,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_evaluate_estimator(args: argparse.Namespace) -> int:
     from experiments.learning import evaluate_estimator, write_estimator_evaluation
     from experiments.runs import run_folder
+    from experiments.study_files import read_fields
 
     folder = run_folder(args.out, "evaluate-estimator")
     families = _items(args.families) if args.families else None
@@ -200,7 +201,8 @@ def _cmd_evaluate_estimator(args: argparse.Namespace) -> int:
         args.model, n_scenarios=args.scenarios, speed_mps=_pair("--speed", args.speed),
         scatter=args.scatter,
         families=families[0] if families and len(families) == 1 else families,
-        classes=_items(args.classes) if args.classes else None, seed=args.seed,
+        classes=_items(args.classes) if args.classes else None,
+        scenario_fields=read_fields(args.scenario_file), seed=args.seed,
         progress=not args.quiet)
     write_estimator_evaluation(result, folder, argv=args.argv)
     _say(args, result.summary.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
@@ -360,6 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluator.add_argument("--classes", default=None,
                            help="held-out classes, comma-separated (default: the training "
                                 "classes)")
+    evaluator.add_argument("--scenario", dest="scenario_file", type=Path, default=None,
+                           help="ScenarioConfig fields (TOML) of the held-out scenarios over "
+                                "the training ones (a [model_form] table is merged)")
     evaluator.set_defaults(func=_cmd_evaluate_estimator)
     robust = sub.add_parser("robustness", parents=[common, vehicle, cluster, study],
                             help="scores on truths inside and outside the estimators' model")

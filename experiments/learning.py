@@ -231,7 +231,8 @@ def _band_errors(estimator, scenario, recording, calibration: float) -> list[dic
 
 
 def evaluate_estimator(model, *, n_scenarios: int = 20, speed_mps=(28.0, 33.0),
-                       scatter: float = 0.1, families=None, classes=None, seed: int = 0,
+                       scatter: float = 0.1, families=None, classes=None,
+                       scenario_fields: dict | None = None, seed: int = 0,
                        progress: bool = False) -> EstimatorEvaluation:
     """The learned model at ``model`` against the physics-based track estimators on
     held-out scenarios: other speeds, vehicle scatter and (optionally) track families or
@@ -250,6 +251,11 @@ def evaluate_estimator(model, *, n_scenarios: int = 20, speed_mps=(28.0, 33.0),
         Held-out track families (default: the training ones).
     classes : sequence, optional
         Held-out classes (default: the training ones).
+    scenario_fields : dict, optional
+        ScenarioConfig fields of the held-out scenarios over the training ones, e.g.
+        ``{"model_form": {"first_bending_hz": [12.0, 15.0], "equipment_probability": 1.0}}``
+        for model-form physics the training did not draw (a ``model_form`` table is merged
+        into the training one).
     seed : int
     progress : bool
     """
@@ -265,6 +271,10 @@ def evaluate_estimator(model, *, n_scenarios: int = 20, speed_mps=(28.0, 33.0),
         values.pop("profile_classes", None)
     if classes:
         values["profile_classes"] = tuple(classes)
+    for key, value in (scenario_fields or {}).items():
+        trained = values.get(key)
+        values[key] = {**trained, **value} if isinstance(value, dict) and isinstance(
+            trained, dict) else value
     if isinstance(values.get("snr_db"), list):
         values["snr_db"] = tuple(values["snr_db"])
     config = ScenarioConfig.from_dict(values)
@@ -276,7 +286,7 @@ def evaluate_estimator(model, *, n_scenarios: int = 20, speed_mps=(28.0, 33.0),
         recording = measure_layout(Layout(spec.sites), scenario)
         for row in _band_errors(estimator, scenario, recording, calibration):
             rows.append({"seed": s, "speed_mps": scenario.speed_mps,
-                         "track_class": scenario.track_class, **row})
+                         "track_class": str(scenario.track_class), **row})
     table = pd.DataFrame(rows)
     table["rel_error"] = np.abs(table["rms_est_m"] / table["rms_true_m"] - 1)
     summary = (table.groupby(["estimator", "band"])["rel_error"]

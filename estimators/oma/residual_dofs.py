@@ -77,6 +77,11 @@ ATTACHED_START_DAMPING = 0.08
 #: Half-width of the band, as a fraction of the start frequency, whose excess power places an
 #: attached oscillator.
 EXCESS_FRACTION = 0.03
+#: A rigid mode of the model with residual DOFs and the nominal model's mode it corrects
+#: (:func:`_with_model_form_std`): within this relative frequency distance ...
+FORM_PAIR_FRACTION = 0.2
+#: ... and with at least this MAC of their shapes at the channels.
+FORM_PAIR_MAC = 0.8
 #: Positions an attached oscillator is tried at, between the bogie pivots (underfloor
 #: equipment hangs between the bogies): this many, evenly spaced, pivots included.
 ATTACHED_POSITIONS = 9
@@ -248,7 +253,7 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
                                 settings, max_nfev=settings.max_nfev - screen),
                             start_scales=_start_scales(best))
         best_test = adequacy_of(best, spectra)
-    nominal_test = best_test
+    nominal_test, nominal = best_test, best
     best_bic = information_criterion(best)
     dofs: tuple = ()
     candidates = [_row(dofs, best, best_bic, best_test)]
@@ -280,10 +285,11 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
             break
         dofs, best, best_test, best_bic = accepted
         current, current_test = best, best_test
-    modal = dataclasses.replace(best.modal, adequacy=best_test, settings={
-        **best.modal.settings, "nominal_adequacy": nominal_test,
-        "residual_dofs": tuple(dofs)}, message=_join(best.modal.message, adequacy_message(
-            nominal_test, best_test, best.modal, channel_names)))
+    modal = _with_model_form_std(best.modal, nominal.modal) if dofs else best.modal
+    modal = dataclasses.replace(modal, adequacy=best_test, settings={
+        **modal.settings, "nominal_adequacy": nominal_test,
+        "residual_dofs": tuple(dofs)}, message=_join(modal.message, adequacy_message(
+            nominal_test, best_test, modal, channel_names)))
     best = dataclasses.replace(best, modal=modal)
     return ResidualUpdate(best, dofs, tuple(candidates))
 
@@ -295,6 +301,35 @@ def _scored(trial, spectra, candidates) -> tuple:
     bic = information_criterion(update)
     candidates.append(_row(dofs, update, bic, test))
     return dofs, update, test, bic
+
+
+def _with_model_form_std(modal, nominal):
+    """``modal`` with a model-form term in its rigid modes' standard deviations.
+
+    The residual DOFs correct the nominal model's estimates; how well is not known from the
+    fit, only that the correction was needed. Taking the true value anywhere within ± the
+    correction Δ (a rectangular distribution, GUM 4.3.7) gives u = |Δ|/√3, added in
+    quadrature to the statistical std. Δ is the shift of each rigid mode from the nominal
+    model's estimate of it (the nominal mode of MAC ≥ :data:`FORM_PAIR_MAC` within
+    ±:data:`FORM_PAIR_FRACTION` in frequency, the best MAC); modes without a counterpart, and
+    the residual DOFs' own modes, keep their std. ``settings["model_form_std_hz"]`` and
+    ``["model_form_damping_std"]`` hold the terms (0 where none)."""
+    u_f = np.zeros(modal.frequencies_hz.size)
+    u_z = np.zeros_like(u_f)
+    for k, (f, kind) in enumerate(zip(modal.frequencies_hz, modal.kinds, strict=True)):
+        if kind != "rigid" or nominal.frequencies_hz.size == 0:
+            continue
+        near = np.abs(nominal.frequencies_hz - f) <= FORM_PAIR_FRACTION * f
+        macs = np.where(near, [_mac(modal.shapes[:, k], nominal.shapes[:, j])
+                               for j in range(nominal.frequencies_hz.size)], 0.0)
+        j = int(np.argmax(macs))
+        if macs[j] >= FORM_PAIR_MAC:
+            u_f[k] = abs(f - nominal.frequencies_hz[j]) / np.sqrt(3.0)
+            u_z[k] = abs(modal.damping_ratios[k] - nominal.damping_ratios[j]) / np.sqrt(3.0)
+    return dataclasses.replace(
+        modal, frequency_std_hz=np.hypot(modal.frequency_std_hz, u_f),
+        damping_std=np.hypot(modal.damping_std, u_z),
+        settings={**modal.settings, "model_form_std_hz": u_f, "model_form_damping_std": u_z})
 
 
 def adequacy_message(nominal: ModelAdequacy, final: ModelAdequacy, modal, channel_names

@@ -125,6 +125,7 @@ class RailenvBase(gym.Env):
         self.scenario: Scenario | None = None
         self._done = False
         self.last_evaluation: Evaluation | None = None
+        self._last_key: tuple | None = None
         self.context_space = spaces.Box(CONTEXT_LOW, CONTEXT_HIGH, dtype=np.float32)
 
     # --- scenarios ------------------------------------------------------------------------
@@ -138,7 +139,10 @@ class RailenvBase(gym.Env):
         self._done = False
         high = self.scenario_pool if self.scenario_pool is not None else SCENARIO_SEED_RANGE
         seed = int(self.np_random.integers(high))
-        self.scenario = realise(self.scenario_config, seed)
+        # the same seed realises the same scenario (bit for bit): a reset that draws the
+        # seed it already has (a pool, a checker's reset(seed=…) twice) keeps it
+        if self.scenario is None or self.scenario.seed != seed:
+            self.scenario = realise(self.scenario_config, seed)
         return self.scenario
 
     def _context(self) -> np.ndarray:
@@ -150,8 +154,12 @@ class RailenvBase(gym.Env):
     # --- evaluation -------------------------------------------------------------------------
     def _evaluate(self, layout_sites: Sequence[str], processing: ProcessingConfig) -> tuple:
         layout = Layout(tuple(layout_sites), "agent")
-        evaluation = evaluate_on(layout, processing, self.scenario, self.score_config)
-        self.last_evaluation = evaluation
+        key = (id(self.scenario), layout.sites, repr(processing.as_dict()))
+        if self._last_key == key:  # the same action on the same scenario: the same result
+            evaluation = self.last_evaluation
+        else:
+            evaluation = evaluate_on(layout, processing, self.scenario, self.score_config)
+        self.last_evaluation, self._last_key = evaluation, key
         info = {"score_terms": dict(evaluation.score_terms), "layout": layout.sites,
                 "processing": processing.as_dict(), "messages": dict(evaluation.messages),
                 "scenario_seed": self.scenario.seed}
