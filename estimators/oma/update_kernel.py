@@ -277,7 +277,7 @@ def levenberg_marquardt(kernel: SpectrumModel, theta0: np.ndarray, lower: np.nda
     theta = np.clip(np.asarray(theta0, dtype=float), lower, upper)
     value = initial if initial is not None and np.array_equal(theta, theta0) else \
         kernel.evaluate(theta, derivatives=True)
-    n_eval, damping = 1, 1e-3
+    n_eval, damping, accepted = 1, 1e-3, True
     prior = kernel.prior_normal()
     while n_eval < max_evaluations:
         normal = value.normal + prior
@@ -286,13 +286,17 @@ def levenberg_marquardt(kernel: SpectrumModel, theta0: np.ndarray, lower: np.nda
         trial_theta = np.clip(theta + step, lower, upper)
         if np.allclose(trial_theta, theta, rtol=0, atol=1e-10):
             return theta, value, n_eval, "step below tolerance"
-        # the cost alone first: a rejected step then costs no derivatives (a tenth of a full
-        # evaluation); an accepted one gets them at the same θ, the same value
-        trial = kernel.evaluate(trial_theta)
+        # after a rejected step, the cost alone first: another rejection then costs no
+        # derivatives (a tenth of a full evaluation), an acceptance gets them at the same θ
+        # (the same value); after an accepted step, derivatives at once
+        trial = kernel.evaluate(trial_theta, derivatives=accepted)
         n_eval += 1
-        if trial.cost < value.cost:
+        accepted = trial.cost < value.cost
+        if accepted:
             improvement = (value.cost - trial.cost) / max(value.cost, 1e-300)
-            theta, value = trial_theta, kernel.evaluate(trial_theta, derivatives=True)
+            if trial.normal is None:
+                trial = kernel.evaluate(trial_theta, derivatives=True)
+            theta, value = trial_theta, trial
             damping = max(damping / 3.0, 1e-9)
             if improvement < ftol:
                 return theta, value, n_eval, "relative cost change below tolerance"

@@ -16,7 +16,7 @@ from railenv.errors import RailenvValueError
 from railenv.evaluation.configs import scenario_config, score_config
 from railenv.evaluation.evaluate import Evaluation, evaluate_on
 from railenv.evaluation.processing import ProcessingConfig
-from railenv.evaluation.scenario import Scenario, realise
+from railenv.evaluation.scenario import Scenario, realise, scenario_context
 from railenv.sensors import Layout, candidate_sites
 from railenv.vehicles import DEFAULT_VEHICLE, resolve_vehicle
 
@@ -122,31 +122,38 @@ class RailenvBase(gym.Env):
             raise RailenvValueError(
                 f"render_mode={render_mode!r}; allowed: {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.scenario: Scenario | None = None
+        self._scenario: Scenario | None = None
+        self._scenario_seed: int | None = None
         self._done = False
         self.last_evaluation: Evaluation | None = None
-        self._last_key: tuple | None = None
+        self._memo: tuple | None = None  # (scenario, layout, processing), its evaluation
         self.context_space = spaces.Box(CONTEXT_LOW, CONTEXT_HIGH, dtype=np.float32)
 
     # --- scenarios ------------------------------------------------------------------------
+    @property
+    def scenario(self) -> Scenario | None:
+        """The episode's scenario (None before the first reset), simulated the first time it
+        is needed: a reset shows only its context (:func:`railenv.evaluation.scenario.
+        scenario_context`), so resets that no evaluation follows cost no simulation."""
+        if self._scenario is None and self._scenario_seed is not None:
+            self._scenario = realise(self.scenario_config, self._scenario_seed)
+        return self._scenario
+
     def _check_running(self) -> None:
-        if self.scenario is None:
+        if self._scenario_seed is None:
             raise RailenvValueError("call reset() before step()")
         if self._done:
             raise RailenvValueError("the episode has ended; call reset() before step()")
 
-    def _draw_scenario(self) -> Scenario:
+    def _draw_scenario(self) -> None:
         self._done = False
         high = self.scenario_pool if self.scenario_pool is not None else SCENARIO_SEED_RANGE
         seed = int(self.np_random.integers(high))
-        # the same seed realises the same scenario (bit for bit): a reset that draws the
-        # seed it already has (a pool, a checker's reset(seed=…) twice) keeps it
-        if self.scenario is None or self.scenario.seed != seed:
-            self.scenario = realise(self.scenario_config, seed)
-        return self.scenario
+        if seed != self._scenario_seed:  # the same seed is the same scenario, bit for bit
+            self._scenario, self._scenario_seed = None, seed
 
     def _context(self) -> np.ndarray:
-        c = self.scenario.context()
+        c = scenario_context(self.scenario_config, self._scenario_seed)
         values = np.array([c["speed_mps"], c["snr_db"], c["duration_s"], c["fs_hz"]],
                           dtype=np.float32)
         return np.clip(values, CONTEXT_LOW, CONTEXT_HIGH)
@@ -154,12 +161,12 @@ class RailenvBase(gym.Env):
     # --- evaluation -------------------------------------------------------------------------
     def _evaluate(self, layout_sites: Sequence[str], processing: ProcessingConfig) -> tuple:
         layout = Layout(tuple(layout_sites), "agent")
-        key = (id(self.scenario), layout.sites, repr(processing.as_dict()))
-        if self._last_key == key:  # the same action on the same scenario: the same result
-            evaluation = self.last_evaluation
+        key = (self._scenario_seed, layout.sites, repr(processing.as_dict()))
+        if self._memo is not None and self._memo[0] == key:
+            evaluation = self._memo[1]  # the same action on the same scenario: its result
         else:
             evaluation = evaluate_on(layout, processing, self.scenario, self.score_config)
-        self.last_evaluation, self._last_key = evaluation, key
+        self.last_evaluation, self._memo = evaluation, (key, evaluation)
         info = {"score_terms": dict(evaluation.score_terms), "layout": layout.sites,
                 "processing": processing.as_dict(), "messages": dict(evaluation.messages),
                 "scenario_seed": self.scenario.seed}
@@ -176,7 +183,8 @@ class RailenvBase(gym.Env):
         self.budget, self.min_sensors = budget, min_sensors
 
     def _scenario_info(self) -> dict:
-        return {"scenario_seed": self.scenario.seed, **self.scenario.context()}
+        return {"scenario_seed": self._scenario_seed,
+                **scenario_context(self.scenario_config, self._scenario_seed)}
 
     # --- rendering --------------------------------------------------------------------------
     def placed_sites(self) -> tuple[str, ...]:

@@ -412,6 +412,44 @@ def _draw_faults(config: ScenarioConfig, nominal: VehicleModel, rng: np.random.G
     return faults
 
 
+def _first_draws(config: ScenarioConfig, seed: int) -> tuple:
+    """The scenario stream's first draws: (generator, factors, body offset, speed, (family,
+    class, spectrum), SNR); :func:`realise` goes on with the same generator."""
+    rng = np.random.default_rng([seed, 0x5CE7])
+    if config.parameterisation == "element":
+        factors = element_scatter_factors(config.vehicle, config.parameter_scatter, rng)
+    else:
+        factors = scatter_factors(config.parameter_scatter, rng)
+    offset = (0.0, 0.0)
+    if config.body_com_offset_m > 0:
+        offset = tuple(float(v) for v in config.body_com_offset_m * rng.standard_normal(2))
+    speed = float(rng.uniform(*config.speed_mps))
+    track = track_families.draw(config.profile_family, config._classes_by_family, rng)
+    snr = float(rng.uniform(*config.snr_db))
+    return rng, factors, offset, speed, track, snr
+
+
+def _speed_history(config: ScenarioConfig, speed: float) -> np.ndarray:
+    """The speed of a ramp run at each output sample [m/s]."""
+    n = round(float(config.duration_s) * float(config.fs_hz))
+    return speed * (1 + config.ramp_fraction * np.arange(n) / max(n - 1, 1))
+
+
+def scenario_context(config: ScenarioConfig, seed: int) -> dict:
+    """:meth:`Scenario.context` of scenario ``seed`` without simulating it (the draws an
+    agent may observe come first in the scenario's stream): what an environment's reset
+    shows before any evaluation needs the run."""
+    if not isinstance(seed, int | np.integer) or seed < 0:
+        raise RailenvValueError(f"seed={seed!r} must be a non-negative integer")
+    if int(seed) in config._cache:
+        return config._cache[int(seed)].context()
+    _, _, _, speed, _, snr = _first_draws(config, int(seed))
+    if config.speed_profile == "ramp":
+        speed = float(_speed_history(config, speed).mean())
+    return {"speed_mps": speed, "snr_db": snr, "duration_s": float(config.duration_s),
+            "fs_hz": float(config.fs_hz)}
+
+
 def realise(config: ScenarioConfig, seed: int) -> Scenario:
     """Draw scenario ``seed`` of ``config`` and simulate it (cached per config)."""
     if not isinstance(seed, int | np.integer) or seed < 0:
@@ -421,23 +459,13 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
     if seed in cache:
         cache.move_to_end(seed)
         return cache[seed]
-    rng = np.random.default_rng([seed, 0x5CE7])
+    rng, factors, offset, speed, (family, track_class, spectrum), snr = _first_draws(config,
+                                                                                    seed)
     nominal = config.vehicle
-    if config.parameterisation == "element":
-        factors = element_scatter_factors(nominal, config.parameter_scatter, rng)
-    else:
-        factors = scatter_factors(config.parameter_scatter, rng)
-    offset = (0.0, 0.0)
-    if config.body_com_offset_m > 0:
-        offset = tuple(float(v) for v in config.body_com_offset_m * rng.standard_normal(2))
     if config.parameterisation == "element" or offset != (0.0, 0.0):
         vehicle = scaled_parameters(nominal, factors, body_offset_m=offset)
     else:
         vehicle = scaled_vehicle(nominal, factors) if factors else nominal
-    speed = float(rng.uniform(*config.speed_mps))
-    family, track_class, spectrum = track_families.draw(config.profile_family,
-                                                        config._classes_by_family, rng)
-    snr = float(rng.uniform(*config.snr_db))
     duration, fs = float(config.duration_s), float(config.fs_hz)
     faults = _draw_faults(config, nominal, rng, duration)
     coherence = None
@@ -461,8 +489,7 @@ def realise(config: ScenarioConfig, seed: int) -> Scenario:
         profile = add_defects(profile, defects)
     extra = {} if form is None else {"harmonics": form.harmonics, "nonlinear": form.nonlinear}
     if config.speed_profile == "ramp":
-        n = round(duration * fs)
-        history = speed * (1 + config.ramp_fraction * np.arange(n) / max(n - 1, 1))
+        history = _speed_history(config, speed)
         response = simulate(running, profile, history, duration, fs, **extra)
         mean_speed = float(history.mean())
     else:

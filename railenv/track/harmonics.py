@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from railenv.errors import (
     RailenvValueError,
@@ -207,6 +208,41 @@ class HarmonicLine:
         return float(speed_mps) / self.wavelength_m
 
 
+@njit(cache=True)
+def _series_kernel(s, kappa, coefficients, r, slope, curvature):  # pragma: no cover - compiled
+    """Per member m and point n, with z = e^{iκ₀ s_n} and A = ``coefficients`` (orders × m):
+    r = Re Σ_k A_km z^k, dr/ds = −Im Σ_k kκ₀ A_km z^k, d²r/ds² = −Re Σ_k (kκ₀)² A_km z^k
+    (the powers of one phasor per point; orders whose amplitudes are all zero are skipped)."""
+    top, members = coefficients.shape
+    present = np.zeros(top, dtype=np.bool_)
+    for k in range(top):
+        for m in range(members):
+            if coefficients[k, m] != 0:
+                present[k] = True
+    acc_r = np.zeros(members)
+    acc_slope = np.zeros(members)
+    acc_curvature = np.zeros(members)
+    for n in range(s.shape[0]):
+        z = complex(math.cos(kappa * s[n]), math.sin(kappa * s[n]))
+        acc_r[:] = 0.0
+        acc_slope[:] = 0.0
+        acc_curvature[:] = 0.0
+        power = z
+        for k in range(top):
+            if present[k]:
+                wave = (k + 1) * kappa
+                for m in range(members):
+                    term = coefficients[k, m] * power
+                    acc_r[m] += term.real
+                    acc_slope[m] -= wave * term.imag
+                    acc_curvature[m] -= wave * wave * term.real
+            power = power * z
+        for m in range(members):
+            r[m, n] = acc_r[m]
+            slope[m, n] = acc_slope[m]
+            curvature[m, n] = acc_curvature[m]
+
+
 def _grouped_series(terms, s, speed, accel):
     """(column, (r, ṙ, r̈)) for each term (column, (amplitudes, phases, κ₀)), all series in s;
     terms with the same κ₀ share their phasors (amplitudes and phases per order: a tuple for
@@ -225,18 +261,13 @@ def _grouped_series(terms, s, speed, accel):
         for m, (_, amplitudes, phases) in enumerate(members):
             for k, a in amplitudes.items():
                 coefficients[k - 1, m] = a * np.exp(1j * phases[k])
-        orders = np.arange(1, top + 1)
-        phasor = np.exp(1j * kappa * s)
-        powers = np.empty((top, s.size), dtype=complex)  # rows e^{i k κ₀ s}, contiguous
-        powers[0] = phasor
-        for k in range(1, top):
-            np.multiply(powers[k - 1], phasor, out=powers[k])
-        r = (coefficients.T @ powers).real
+        r = np.empty((len(members), s.size))
+        slope, curvature = np.empty_like(r), np.empty_like(r)
+        _series_kernel(np.ascontiguousarray(s, dtype=float), float(kappa),
+                       np.ascontiguousarray(coefficients), r, slope, curvature)
         if speed is None:
             rates = [(None, None)] * len(members)
         else:
-            slope = -(((orders * kappa)[:, None] * coefficients).T @ powers).imag
-            curvature = -((((orders * kappa) ** 2)[:, None] * coefficients).T @ powers).real
             rates = [(slope[m] * speed, curvature[m] * speed**2 + slope[m] * accel)
                      for m in range(len(members))]
         out += [(column, (r[m], *rates[m])) for m, (column, _, _) in enumerate(members)]
