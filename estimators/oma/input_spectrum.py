@@ -15,6 +15,7 @@ with basis functions B_k >= 0 and a few nonlinear parameters φ.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -77,21 +78,32 @@ class SplineInput:
         return np.zeros(0), np.zeros(0)
 
     def basis(self, f_hz: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        x = np.log(f_hz)
-        lo, hi = float(x.min()), float(x.max())
-        octaves = (hi - lo) / math.log(2.0)
-        n_basis = max(4, round(self.per_octave * octaves))
-        n_interior = n_basis - SPLINE_DEGREE - 1
-        interior = np.linspace(lo, hi, n_interior + 2)[1:-1]
-        knots = np.concatenate([[lo] * (SPLINE_DEGREE + 1), interior,
-                                [hi] * (SPLINE_DEGREE + 1)])
-        design = scipy.interpolate.BSpline.design_matrix(
-            np.clip(x, lo, hi), knots, SPLINE_DEGREE).toarray()
-        f_ref = math.exp(0.5 * (lo + hi))
-        return design * (f_hz / f_ref)[:, None] ** -2.0
+        f_hz = np.ascontiguousarray(f_hz, dtype=float)
+        return _spline_basis(f_hz.tobytes(), self.per_octave)
 
     def basis_derivative(self, f_hz: np.ndarray, phi: np.ndarray) -> np.ndarray:
         return np.zeros((0, f_hz.size, self.basis(f_hz, phi).shape[1]))
+
+
+@functools.lru_cache(maxsize=16)
+def _spline_basis(f_bytes: bytes, per_octave: float) -> np.ndarray:
+    """:meth:`SplineInput.basis` on the lines ``f_bytes`` (it does not depend on θ: cached,
+    read-only, as a fit evaluates it on the same lines every time)."""
+    f_hz = np.frombuffer(f_bytes, dtype=float)
+    x = np.log(f_hz)
+    lo, hi = float(x.min()), float(x.max())
+    octaves = (hi - lo) / math.log(2.0)
+    n_basis = max(4, round(per_octave * octaves))
+    n_interior = n_basis - SPLINE_DEGREE - 1
+    interior = np.linspace(lo, hi, n_interior + 2)[1:-1]
+    knots = np.concatenate([[lo] * (SPLINE_DEGREE + 1), interior,
+                            [hi] * (SPLINE_DEGREE + 1)])
+    design = scipy.interpolate.BSpline.design_matrix(
+        np.clip(x, lo, hi), knots, SPLINE_DEGREE).toarray()
+    f_ref = math.exp(0.5 * (lo + hi))
+    out = design * (f_hz / f_ref)[:, None] ** -2.0
+    out.flags.writeable = False  # shared by every call on these lines
+    return out
 
 
 INPUT_MODELS = {"sussman": SussmanInput, "spline": SplineInput}
