@@ -12,7 +12,7 @@ from estimators.oma.adequacy import (
     model_adequacy,
     window_correlation_factor,
 )
-from estimators.oma.model_update import UpdateSettings
+from estimators.oma.model_update import UpdateSettings, update_model
 from estimators.oma.residual_dofs import body_length_m, update_with_residual_dofs
 from estimators.spectra import SpectralMatrix
 from railenv.track import BogsjoCoherence, Sussman, input_psd
@@ -202,3 +202,57 @@ def test_a_box_on_mounts_is_found_by_an_attached_oscillator():
     for i in np.flatnonzero((true_modes.frequencies_hz < 10) & (share < 0.5)):
         found = np.min(np.abs(modal.frequencies_hz - true_modes.frequencies_hz[i]))
         assert found / true_modes.frequencies_hz[i] < 0.015
+    # the model-form term: |shift from the nominal (screening) fit's mode| / √3, rigid modes
+    # only, in quadrature with the statistical std
+    from estimators.oma.residual_dofs import SCREEN_EVALUATIONS
+
+    c, e = railenv.candidate_sites(nominal).observation_matrices(sites)
+    f = np.arange(1, 247) * 50.0 / 1024
+    screen = update_model(
+        theoretical_spectra(truth, sites, f), nominal, SPEED, c, rail_observation=e,
+        settings=UpdateSettings(parameterisation="group", coherence=COHERENCE,
+                                input_spectrum="sussman", band_hz=(0.1, 12.0),
+                                mode_band_hz=(0.3, 12.0), max_nfev=SCREEN_EVALUATIONS)).modal
+    u = modal.settings["model_form_std_hz"]
+    assert u[attached[0]] == 0.0
+    rigid = [k for k, kind in enumerate(modal.kinds) if kind == "rigid"]
+
+    def mac(a, b):
+        return abs(np.vdot(a, b)) ** 2 / (np.vdot(a, a).real * np.vdot(b, b).real)
+
+    shifts = []
+    for k in rigid:  # the nominal mode of best MAC within ±20 % in frequency
+        near = np.abs(screen.frequencies_hz / modal.frequencies_hz[k] - 1) <= 0.2
+        macs = [mac(modal.shapes[:, k], screen.shapes[:, j]) if near[j] else 0.0
+                for j in range(screen.frequencies_hz.size)]
+        shifts.append(abs(modal.frequencies_hz[k] - screen.frequencies_hz[int(np.argmax(macs))]))
+    np.testing.assert_allclose(u[rigid], np.array(shifts) / np.sqrt(3.0), rtol=1e-9, atol=1e-12)
+    assert np.all(modal.frequency_std_hz >= u)
+
+
+def test_attached_oscillator_keeps_the_vehicle_mass_and_centre_and_bounces_at_f():
+    """with_attached_oscillator: the point mass comes out of the body (total mass and the
+    centre of mass kept to 1e-12), its mount gives m (2π f)² and 2 ζ √(k m), and its name,
+    mass and damping are checked."""
+    from railenv.errors import RailenvValueError
+    from railenv.vehicles.equipment import with_attached_oscillator
+
+    nominal = full_car_17dof()
+    vehicle = with_attached_oscillator(nominal, "attached1", 2000.0, 3.0, 9.0, 0.1)
+
+    def mass_and_moment(v):
+        return (sum(b.mass_kg for b in v.bodies), sum(b.mass_kg * b.x_m for b in v.bodies))
+
+    for before, after in zip(mass_and_moment(nominal), mass_and_moment(vehicle), strict=True):
+        assert after == pytest.approx(before, rel=1e-12, abs=1e-9)
+    mount = next(e for e in vehicle.elements if e.name == "attached1_mount")
+    k = 2000.0 * (2 * np.pi * 9.0) ** 2
+    assert mount.stiffness_n_per_m == pytest.approx(k, rel=1e-12)
+    assert mount.damping_ns_per_m == pytest.approx(2 * 0.1 * np.sqrt(k * 2000.0), rel=1e-12)
+    assert vehicle.dof_names[-1] == "attached1.bounce"
+    with pytest.raises(RailenvValueError, match="must start with 'attached'"):
+        with_attached_oscillator(nominal, "box", 2000.0, 3.0, 9.0, 0.1)
+    with pytest.raises(RailenvValueError, match="less than 5 %"):
+        with_attached_oscillator(nominal, "attached1", 1e6, 3.0, 9.0, 0.1)
+    with pytest.raises(RailenvValueError, match="damping_ratio"):
+        with_attached_oscillator(nominal, "attached1", 2000.0, 3.0, 9.0, 1.2)
