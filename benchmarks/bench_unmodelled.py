@@ -44,6 +44,7 @@ COLUMNS = ("score", "modal_frequency", "modal_identified_fraction",
            "rigid_mac_paired", "bending_seen", "bending_identified", "bending_frequency_error",
            "bending_damping_error", "equipment_seen", "equipment_identified", "model_flagged",
            "harmonic_modes", "oor_listed_fraction", "frequency_coverage", "damping_coverage",
+           "band_rms_coverage",
            "track_bands_within_tolerance", "seconds")
 
 

@@ -329,7 +329,10 @@ def update_model(spectra: SpectralMatrix, vehicle, speed_mps: float, observation
               "vehicle": vehicle, "observation": c, "rail_observation": e,
               "measured_auto": np.einsum("fii->fi", band.psd).real.copy(),
               "model_auto": value.model_auto, "n_parameters": int(theta.size + coef.size),
-              "data_cost": float(value.data_cost)})
+              "data_cost": float(value.data_cost),
+              "input_psd_factor": _input_psd_factor(value, band.weight, n_data,
+                                                    cov if np.trace(cov) >= np.trace(robust)
+                                                    else robust)})
 
 
 class FitProblem(NamedTuple):
@@ -422,6 +425,28 @@ def _start_theta(fit_groups, additive, start_scales) -> np.ndarray:
             value = float(start_scales[g])
             theta[j] = value if additive[j] else np.log(max(value, 1e-12))
     return theta
+
+
+def _input_psd_factor(value, weight: float, n_data: int, theta_cov: np.ndarray
+                      ) -> np.ndarray:
+    """F (n_f, r) with Cov(input PSD) = F Fᵀ: the input basis on the active amplitudes times a
+    square root of their covariance, σ̂² (w² ⟨A, A⟩)⁻¹ at fixed θ plus the spread θ carries
+    into them, (∂c/∂θ) Cov(θ) (∂c/∂θ)ᵀ (variable projection to first order). Zero columns
+    when no input amplitude is active."""
+    n_b = value.basis.shape[1]
+    active = np.flatnonzero(value.coef > 0)
+    if active.size == 0 or value.gram is None:
+        return np.zeros((value.basis.shape[0], 0))
+    sigma2 = value.data_cost / max(n_data - value.coef.size - theta_cov.shape[0], 1)
+    gram = weight**2 * value.gram[np.ix_(active, active)]
+    cov = sigma2 * np.linalg.pinv(gram, rcond=1e-12, hermitian=True)
+    jac = value.coef_jacobian
+    cov = cov + jac @ theta_cov @ jac.T
+    in_basis = active < n_b
+    cov = cov[np.ix_(in_basis, in_basis)]
+    values, vectors = np.linalg.eigh(0.5 * (cov + cov.T))
+    root = vectors * np.sqrt(np.clip(values, 0.0, None))[None, :]
+    return value.basis[:, active[in_basis]] @ root
 
 
 def _posterior(normal_data: np.ndarray, data_cost: float, n_data: int, n_linear: int,

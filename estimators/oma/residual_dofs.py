@@ -286,6 +286,9 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
         dofs, best, best_test, best_bic = accepted
         current, current_test = best, best_test
     modal = _with_model_form_std(best.modal, nominal.modal) if dofs else best.modal
+    if dofs:  # the nominal model's input spectrum, for the track estimate's model-form part
+        best = dataclasses.replace(best, info={**best.info,
+                                               "nominal_input_psd": nominal.input_psd})
     modal = dataclasses.replace(modal, adequacy=best_test, settings={
         **modal.settings, "nominal_adequacy": nominal_test,
         "residual_dofs": tuple(dofs)}, message=_join(modal.message, adequacy_message(

@@ -97,6 +97,12 @@ class KernelValue:
         ``gradient`` (the per-line terms of a sandwich covariance), with ``derivatives``.
     model_auto : ndarray or None
         The model's auto-spectra at θ, (n_f, n_ch) [units²/Hz].
+    gram : ndarray or None
+        ⟨A, A⟩ of the linear columns (n_basis + n_ch square), with ``derivatives``.
+    coef_jacobian : ndarray or None
+        ∂c/∂θ of the active (non-zero) linear coefficients, (n_active, n_theta): the change
+        of the least-squares amplitudes that keeps A c on the data as θ moves, −⟨A, A⟩⁻¹⟨A, D⟩
+        (first order), with ``derivatives``.
     """
 
     cost: float
@@ -107,6 +113,8 @@ class KernelValue:
     normal: np.ndarray | None = None
     line_scores: np.ndarray | None = None
     model_auto: np.ndarray | None = None
+    gram: np.ndarray | None = None
+    coef_jacobian: np.ndarray | None = None
 
 
 class SpectrumModel:
@@ -243,6 +251,7 @@ class SpectrumModel:
         normal = inner_dd
         # per line: −w² (⟨D_f, r_f⟩ − ⟨A, D⟩ᵀ⟨A, A⟩⁻¹ ⟨A_f, r_f⟩) (J = −w P⊥ D, row by row)
         scores = per_line[:, :, 1].T.copy()
+        coef_jacobian = np.zeros((0, a_d.shape[1]))
         if active.any():
             a_d = a_d[active]
             solve = np.linalg.solve(gram[np.ix_(active, active)], a_d)
@@ -250,13 +259,14 @@ class SpectrumModel:
             a_r = np.concatenate([basis.T * np.sum((np.conj(p) * error).real, axis=1)[None, :],
                                   (self.noise * error[:, b.auto_entries].real).T])[active]
             scores = scores - solve.T @ a_r
+            coef_jacobian = -solve
         scores = -b.weight**2 * scores
         normal = b.weight**2 * normal
         if self.prior_weight is not None:
             gradient = gradient.copy()
             gradient[:n_v] += theta[:n_v] * self.prior_weight**2
         return KernelValue(data_cost + prior_cost, data_cost, coef, basis, gradient, normal,
-                           scores, model_auto)
+                           scores, model_auto, gram, coef_jacobian)
 
     def prior_normal(self) -> np.ndarray:
         """JᵀJ of the prior rows (diagonal 1/σ_p² on the vehicle factors)."""

@@ -139,6 +139,14 @@ class ProfilePSDEstimate(_ClassifiedFromPSD):
     per_channel : ndarray, shape (n_f, n_ch) or None
     coherence : ndarray, shape (n_f,) or None
         L/R coherence Γ where the estimator gives one.
+    psd_factor : ndarray, shape (n_f, r) or None
+        F with Cov(``psd_temporal``) = F Fᵀ [m²/Hz], where the estimator has a covariance.
+    form_psd : ndarray, shape (n_f,) or None
+        The PSD [m²/Hz] of a competing model the estimate corrected (the model update's
+        nominal model where it added residual DOFs), for a model-form part.
+    relative_std_floor : dict band -> float, optional
+        A systematic part of each band RMS's std, relative to it (type B: what the
+        estimator's errors exceed its statistical std by on truths its model contains).
     """
 
     f_hz: np.ndarray
@@ -146,6 +154,9 @@ class ProfilePSDEstimate(_ClassifiedFromPSD):
     speed_mps: float
     per_channel: np.ndarray | None = None
     coherence: np.ndarray | None = None
+    psd_factor: np.ndarray | None = None
+    form_psd: np.ndarray | None = None
+    relative_std_floor: dict | None = None
 
     @property
     def n_cycles_per_m(self) -> np.ndarray:
@@ -166,8 +177,47 @@ class ProfilePSDEstimate(_ClassifiedFromPSD):
         n, g = self.spatial_psd()
         return {(ALL_RAILS, band): band_rms_from_psd(n, g, band) for band in bands}
 
+    def band_rms_std(self, bands: Sequence[str]) -> dict[tuple[str, str], float]:
+        """Standard deviation [m] of each band RMS R (NaN without ``psd_factor``).
+
+        R² = Σ_i w_i G_i is linear in the spatial PSD G = V G(f) (w: the trapezoidal weights
+        of :func:`band_rms_from_psd` times the band's power gain), so Var(R²) = V² ‖Fᵀ w‖² and
+        σ_R = σ(R²)/(2R). Where ``form_psd`` is given, R's shift Δ from the competing model's
+        band RMS is a correction known only to its size: u = |Δ|/√3 (a rectangular
+        distribution over ±Δ, GUM 4.3.7), added in quadrature, and so is
+        ``relative_std_floor[band]`` · R."""
+        from railenv.standards.en13848 import band_power_gain
+
+        out = {}
+        n = self.n_cycles_per_m
+        rms = self.band_rms(bands)
+        for band in bands:
+            r = rms[(ALL_RAILS, band)]
+            if self.psd_factor is None or not np.isfinite(r) or r <= 0:
+                out[(ALL_RAILS, band)] = np.nan
+                continue
+            weights = _trapezoid_weights(n) * band_power_gain(n, band, BAND_FILTER_DX_M)
+            spread = self.speed_mps * np.linalg.norm(self.psd_factor.T @ weights)
+            std = spread / (2.0 * r)
+            if self.form_psd is not None:
+                other = band_rms_from_psd(n, self.form_psd * self.speed_mps, band)
+                if np.isfinite(other):
+                    std = float(np.hypot(std, abs(r - other) / np.sqrt(3.0)))
+            floor = (self.relative_std_floor or {}).get(band, 0.0)
+            out[(ALL_RAILS, band)] = float(np.hypot(std, floor * r))
+        return out
+
     def rail_signals(self) -> None:
         return None
+
+
+def _trapezoid_weights(x: np.ndarray) -> np.ndarray:
+    """w with Σ w_i y_i = the trapezoidal rule of y over x (x ascending)."""
+    dx = np.diff(x)
+    w = np.zeros_like(x, dtype=float)
+    w[:-1] += dx / 2
+    w[1:] += dx / 2
+    return w
 
 
 @dataclass(frozen=True, eq=False)

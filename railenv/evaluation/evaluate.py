@@ -16,7 +16,7 @@ import pandas as pd
 from estimators.metrics import pair_modes, repeated_groups
 from railenv.errors import RailenvTypeError, RailenvValueError
 from railenv.evaluation.configs import processing_config, scenario_config, score_config
-from railenv.evaluation.form_diagnostics import form_diagnostics
+from railenv.evaluation.form_diagnostics import band_rms_coverage, form_diagnostics
 from railenv.evaluation.identification import Identification, identify
 from railenv.evaluation.processing import ProcessingConfig
 from railenv.evaluation.scenario import Scenario, ScenarioConfig, measurement_rng, realise
@@ -155,6 +155,7 @@ def score_identification(result: Identification, recording: Recording, layout,
                                              z_ref, modal))
     diagnostics.update(form_diagnostics(result, recording, scenario, pairing.pairs, f_ref,
                                         z_ref, target))
+    diagnostics.update(band_rms_coverage(track_table))
     return Evaluation(total, score_terms, pairing.pairs, pairing.mac, f_ref, z_ref, track_table,
                       result, dict(result.messages), scenario.seed, diagnostics,
                       profile_tables)

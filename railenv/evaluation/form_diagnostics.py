@@ -16,7 +16,9 @@ of. :func:`form_diagnostics` reads, for one identification,
   ``bending_damping_error``: the truth's first car-body bending below
   :data:`BENDING_MAX_HZ`, when a used car-body channel is away from its nodes;
 * ``equipment_seen``, ``equipment_identified``: whether the channels see a mode of the
-  mounted equipment, and whether one is paired.
+  mounted equipment, and whether one is paired;
+* ``band_rms_coverage`` (:func:`band_rms_coverage`): the share of the track table's (rail,
+  band) rows whose reported 95 % interval of the band RMS holds the true one.
 
 NaN marks a diagnostic the scenario has nothing for. Only the score reads these; nothing of
 them reaches an estimator.
@@ -156,3 +158,17 @@ def _equipment(vehicle, shapes, pairs, c_truth) -> dict:
     return {"equipment_seen": float(seen.any()),
             "equipment_identified": float(any(int(m) in paired for m in modes[seen]))
             if seen.any() else np.nan}
+
+
+def band_rms_coverage(track_table) -> dict:
+    """``band_rms_coverage``: of the (rail, band) rows with a finite reported std
+    (``rms_std_m``), the share with |estimated − true band RMS| <= 1.96 σ (NaN without any),
+    and ``n_band_rms_coverage`` the rows counted."""
+    if track_table is None or "rms_std_m" not in track_table or track_table.empty:
+        return {"band_rms_coverage": np.nan, "n_band_rms_coverage": 0}
+    std = track_table["rms_std_m"].to_numpy(dtype=float)
+    error = np.abs(track_table["rms_est_m"].to_numpy(dtype=float)
+                   - track_table["rms_true_m"].to_numpy(dtype=float))
+    known = np.isfinite(std) & np.isfinite(error)
+    return {"band_rms_coverage": float(np.mean(error[known] <= Z95 * std[known]))
+            if known.any() else np.nan, "n_band_rms_coverage": int(known.sum())}

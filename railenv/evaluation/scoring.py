@@ -190,7 +190,8 @@ def sensor_cost(cost_classes, config: ScoreConfig) -> float:
     return float(sum(config.sensor_cost.get(c, 0.0) for c in cost_classes))
 
 
-TRACK_TABLE_COLUMNS = ("rail", "band", "rms_true_m", "rms_est_m", "pass", "flagged", "note")
+TRACK_TABLE_COLUMNS = ("rail", "band", "rms_true_m", "rms_est_m", "rms_std_m", "pass", "flagged",
+                       "note")
 
 
 def _signal_rows(signals, scenario, config: ScoreConfig, estimate=None) -> list[dict]:
@@ -214,13 +215,15 @@ def _band_rms_rows(estimate, scenario, config: ScoreConfig) -> list[dict]:
     """|H| as the band RMS ratio (no phase, no coherence to test)."""
     tol = TOLERANCES[config.tolerance]["longitudinal_level"]
     rows = []
+    stds = estimate.band_rms_std(config.bands) if hasattr(estimate, "band_rms_std") else {}
     for (rail, band), rms_est in estimate.band_rms(config.bands).items():
         rails = scenario.rails if rail == ALL_RAILS else (rail,)
         rms_true = float(np.mean([scenario.true_band_rms(r, band) for r in rails]))
         ratio = rms_est / rms_true
         resolved = bool(np.isfinite(ratio))
         rows.append({"rail": "+".join(rails), "band": band, "rms_true_m": rms_true,
-                     "rms_est_m": rms_est, "pass": resolved and abs(ratio - 1) <= tol[band][0],
+                     "rms_est_m": rms_est, "rms_std_m": stds.get((rail, band), np.nan),
+                     "pass": resolved and abs(ratio - 1) <= tol[band][0],
                      "flagged": False,
                      "note": "RMS ratio only (no signal, no coherence to test)" if resolved
                      else "band not resolved by the estimate"})
