@@ -139,8 +139,9 @@ def plot_track_psd(n: np.ndarray, true_psd: np.ndarray, estimates: dict, path: P
 
 
 def plot_en13848_bands(tables: dict, path: Path, *, title: str = "EN 13848 bands") -> Path:
-    """Band RMS, true against estimated, per layout: ``tables`` maps a label to a track
-    table with columns band, rms_true_m, rms_est_m, pass (one row per rail and band)."""
+    """Band RMS, true against estimated, per layout, with the estimate's 95 % interval where
+    it reports a std: ``tables`` maps a label to a track table with columns band, rms_true_m,
+    rms_est_m, pass and optionally rms_std_m (one row per rail and band)."""
     labels = list(tables)
     bands = sorted({b for t in tables.values() for b in t["band"]})
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
@@ -153,7 +154,12 @@ def plot_en13848_bands(tables: dict, path: Path, *, title: str = "EN 13848 bands
         t = tables[label]
         est = [1e3 * t[t["band"] == b]["rms_est_m"].mean() for b in bands]
         passed = [bool(t[t["band"] == b]["pass"].all()) for b in bands]
-        bars = ax.bar(x - 0.4 + (k + 1.5) * width, est, width, label=label)
+        # the 95 % interval where the estimator reports a std (rms_std_m; NaN otherwise)
+        std = [1e3 * t[t["band"] == b]["rms_std_m"].mean() if "rms_std_m" in t else np.nan
+               for b in bands]
+        errors = [1.96 * s if np.isfinite(s) else 0.0 for s in std]
+        bars = ax.bar(x - 0.4 + (k + 1.5) * width, est, width, label=label,
+                      yerr=errors if any(errors) else None, capsize=3)
         for bar, ok in zip(bars, passed, strict=True):
             ax.annotate("✓" if ok else "✗", (bar.get_x() + bar.get_width() / 2,
                                              bar.get_height()), ha="center", fontsize=8)
