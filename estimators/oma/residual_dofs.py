@@ -1,4 +1,4 @@
-"""Residual elastic DOFs: grey-box updating that grows the model where the data say it fails.
+"""Residual DOFs: grey-box updating that grows the model where the data say it fails.
 
 The nominal model an analyst has is rigid; a real car body bends (first vertical bending
 6–15 Hz) and twists. Left out, that resonance pulls the rigid model's bogie and body modes
@@ -30,17 +30,16 @@ within ±:data:`PEAK_SEARCH_FRACTION` of the region's strongest line (the misfit
 pulled off the resonance by the rigid modes the fit moved towards it). Which kind: the kinds
 are refitted in the order of their start's data cost, and the first that lowers the BIC is
 kept (shapes alone cannot tell them apart on a layout with car-body sites at its ends only:
-bending and an oscillator near the centre both move the two ends in phase). An attached
-oscillator is placed where its mode explains the excess power: of
-:data:`ATTACHED_POSITIONS` positions between the bogie pivots, the one whose |C φ| on the
-car-body channels best matches (MAC) the square root of the measured minus the fitted
-auto-spectra near the start frequency.
+bending and an oscillator near the centre both move the two ends in phase). The kinds, and
+where an attached oscillator hangs, are :mod:`estimators.oma.residual_kinds`'s.
+
+Where DOFs were added, each rigid mode's std gets a model-form part
+(``_with_model_form_std``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,42 +57,30 @@ from estimators.oma.model_update import (
     start_data_cost,
     update_model,
 )
+from estimators.oma.residual_kinds import (
+    BODY,
+    body_length_m,
+    kind_options,
+    mac,
+    newest_sets,
+)
 from estimators.spectra import SpectralMatrix
-from railenv.modal import energy_share, modal_analysis
-from railenv.vehicles.equipment import with_attached_oscillator
-from railenv.vehicles.flexible import uniform_body_modes, with_flexible_body
-from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
-from railenv.vehicles.presets import BODY_OVERHANG_M
+
+__all__ = ["ResidualUpdate", "adequacy_message", "adequacy_of", "body_length_m",
+           "information_criterion", "update_with_residual_dofs"]
 
 #: Most residual DOFs added to the car body.
 MAX_RESIDUAL_DOFS = 2
-#: Kinds of residual DOF: a uniform beam's bending or torsion, or a point mass on a mount.
-RESIDUAL_KINDS = ("bending", "torsion", "attached")
-#: Start mass of an attached oscillator, as a fraction of the car body's mass (underfloor
-#: boxes weigh 1–10 % of a coach body); :data:`HEAVY_START` times it is probed too.
-ATTACHED_START_FRACTION = 0.04
-#: Damping ratio an attached oscillator starts from (rubber mounts: 5–15 %).
-ATTACHED_START_DAMPING = 0.08
-#: Half-width of the band, as a fraction of the start frequency, whose excess power places an
-#: attached oscillator.
-EXCESS_FRACTION = 0.03
 #: A rigid mode of the model with residual DOFs and the nominal model's mode it corrects
 #: (:func:`_with_model_form_std`): within this relative frequency distance ...
 FORM_PAIR_FRACTION = 0.2
 #: ... and with at least this MAC of their shapes at the channels.
 FORM_PAIR_MAC = 0.8
-#: Positions an attached oscillator is tried at, between the bogie pivots (underfloor
-#: equipment hangs between the bogies): this many, evenly spaced, pivots included.
-ATTACHED_POSITIONS = 9
-#: Damping ratio a new residual DOF starts from.
-START_DAMPING_RATIO = 0.02
 #: Lowest frequency a residual DOF is started at [Hz] (below it the misfit is the rigid
 #: suspension's, and no car body bends there).
 MIN_RESIDUAL_HZ = 4.0
 #: Lines whose correlation the BIC's κ counts (a line and its neighbours either side).
 BIC_CORRELATION_LINES = 3
-#: The body that receives the DOFs.
-BODY = "body"
 #: A new DOF starts at the measured peak within this fraction of the misfit's frequency.
 PEAK_SEARCH_FRACTION = 0.08
 #: A further DOF is refitted only when its start lowers the cost, unless its region's misfit
@@ -146,51 +133,6 @@ class ResidualUpdate:
     def nominal_adequacy(self) -> ModelAdequacy:
         """The test of the nominal (rigid) model's update."""
         return self.update.modal.settings["nominal_adequacy"]
-
-
-def body_length_m(vehicle) -> float:
-    """Length of the car body [m]: the span of the axles plus the sites' overhang at each end
-    (what the preset bodies are built with)."""
-    x = [c.x_m for c in vehicle.contacts]
-    return float(max(x) - min(x) + 2 * BODY_OVERHANG_M)
-
-
-def generic_body_modes(vehicle, dofs) -> tuple:
-    """Uniform-beam elastic modes of the car body for the "bending" and "torsion" entries of
-    ``dofs``, a sequence of (kind, f_hz, x_m) (at most one torsion)."""
-    bending = tuple(sorted(f for kind, f, _ in dofs if kind == "bending"))
-    torsion = tuple(f for kind, f, _ in dofs if kind == "torsion")
-    if len(torsion) > 1:
-        raise EstimatorValueError(f"dofs={dofs!r}: at most one torsion DOF")
-    return _uniform_modes(vehicle, bending, torsion)
-
-
-@functools.lru_cache(maxsize=32)
-def _uniform_modes(vehicle, bending: tuple, torsion: tuple) -> tuple:
-    """:func:`generic_body_modes`, cached per model object and frequencies (the kinds and
-    regions tried rebuild the same beams)."""
-    return uniform_body_modes(vehicle.body(BODY), body_length_m(vehicle), bending_hz=bending,
-                              torsion_hz=torsion[0] if torsion else None,
-                              damping_ratio=START_DAMPING_RATIO, n_elements=40)
-
-
-def residual_vehicle(vehicle, dofs):
-    """The nominal ``vehicle`` with the residual DOFs ``dofs`` (kind, f_hz, x_m): the beam
-    kinds as the car body's elastic modes (:func:`generic_body_modes`), then each attached
-    oscillator, ``"attached<i>"``, of :data:`ATTACHED_START_FRACTION` of the body's mass at
-    x_m, bouncing at f_hz on its mount with ζ = :data:`ATTACHED_START_DAMPING`."""
-    unknown = [kind for kind, _, _ in dofs if kind not in RESIDUAL_KINDS]
-    if unknown:
-        raise EstimatorValueError(f"residual DOF kinds {unknown} are not in {RESIDUAL_KINDS}")
-    out = vehicle
-    if any(kind != "attached" for kind, _, _ in dofs):
-        out = with_flexible_body(vehicle, generic_body_modes(vehicle, dofs), BODY)
-    mass = ATTACHED_START_FRACTION * vehicle.body(BODY).mass_kg
-    attached = [(f, x) for kind, f, x in dofs if kind == "attached"]
-    for i, (f_hz, x_m) in enumerate(attached, start=1):
-        out = with_attached_oscillator(out, f"{ATTACHED_PREFIX}{i}", mass, x_m, f_hz,
-                                       ATTACHED_START_DAMPING, body=BODY)
-    return out
 
 
 def adequacy_of(update: ModelUpdate, spectra: SpectralMatrix) -> ModelAdequacy:
@@ -269,7 +211,7 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
         for region, f_start in _regions_to_try(current_test, dofs, spectra):
             strong = region.z > STRONG_MISFIT * current_test.threshold
             options = [_probed(spectra, speed_mps, settings, current, option)
-                       for option in _kind_options(spectra, vehicle, observe, dofs, f_start,
+                       for option in kind_options(spectra, vehicle, observe, dofs, f_start,
                                                    kinds, current)]
             for option in sorted(options, key=lambda o: o[0]):
                 if bool(dofs) and not strong and not option[0] < current.info["data_cost"]:
@@ -323,7 +265,7 @@ def _with_model_form_std(modal, nominal):
         if kind != "rigid" or nominal.frequencies_hz.size == 0:
             continue
         near = np.abs(nominal.frequencies_hz - f) <= FORM_PAIR_FRACTION * f
-        macs = np.where(near, [_mac(modal.shapes[:, k], nominal.shapes[:, j])
+        macs = np.where(near, [mac(modal.shapes[:, k], nominal.shapes[:, j])
                                for j in range(nominal.frequencies_hz.size)], 0.0)
         j = int(np.argmax(macs))
         if macs[j] >= FORM_PAIR_MAC:
@@ -396,82 +338,6 @@ def _start_frequency(spectra: SpectralMatrix, region, dofs=()) -> float:
     return float(f[near[int(np.argmax(total))]])
 
 
-def _mac(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(np.vdot(a, b)) ** 2 / max(np.vdot(a, a).real * np.vdot(b, b).real,
-                                                    1e-300))
-
-
-def _kind_options(spectra, vehicle, observe, dofs, f_start, kinds, current) -> list:
-    """(dofs, vehicle, C, E) per kind of a new DOF at ``f_start`` (``current``: the update
-    it is added to, whose excess power places an attached oscillator)."""
-    options = []
-    for kind in kinds:
-        if kind == "attached":
-            option = _attached_option(spectra, vehicle, observe, dofs, f_start, current)
-            if option is not None:
-                options.append(option[1:])
-            continue
-        dofs_new = (*dofs, (kind, f_start, None))
-        try:
-            flexible = residual_vehicle(vehicle, dofs_new)
-        except ValueError:
-            continue
-        options.append((dofs_new, flexible, *observe(flexible)))
-    return options
-
-
-def attached_positions(vehicle) -> np.ndarray:
-    """The :data:`ATTACHED_POSITIONS` positions [m] an attached oscillator is tried at: evenly
-    between the car body's outermost bogie pivots (its suspension points), or between the
-    outermost axles when it has no bogies."""
-    x = [e.lower.x_m if getattr(e.lower, "body", None) == BODY else e.upper.x_m
-         for e in vehicle.elements
-         if BODY in (getattr(e.upper, "body", None), getattr(e.lower, "body", None))
-         and not str(getattr(e.upper, "body", "")).startswith(ATTACHED_PREFIX)]
-    if not x:
-        x = [c.x_m for c in vehicle.contacts]
-    return np.linspace(min(x), max(x), ATTACHED_POSITIONS)
-
-
-def _attached_option(spectra, vehicle, observe, dofs, f_start, current):
-    """(MAC, dofs, vehicle, C, E) of an attached oscillator at ``f_start``, placed where its
-    mode explains the excess power: the position (:func:`attached_positions`) whose model
-    mode with most energy in the oscillator has |C φ| on the car-body channels best matching
-    (MAC) √(excess), the measured minus the current fit's auto-spectra (floored at 0)
-    averaged over ±:data:`EXCESS_FRACTION` of ``f_start``. The phase-free match resolves
-    which end the oscillator is nearer from the excess's front–rear ratio."""
-    n_attached = sum(k == "attached" for k, _, _ in dofs)
-    name = f"{ATTACHED_PREFIX}{n_attached + 1}.bounce"
-    f_fit = current.input_f_hz
-    near = np.abs(f_fit - f_start) <= EXCESS_FRACTION * f_start
-    if not near.any():
-        near = np.abs(f_fit - f_start) == np.min(np.abs(f_fit - f_start))
-    excess = np.maximum(current.info["measured_auto"][near]
-                        - current.info["model_auto"][near], 0.0).mean(axis=0)
-    c_nominal, _ = observe(vehicle)
-    on_body = np.flatnonzero(np.abs(c_nominal[:, vehicle.dof_names.index(f"{BODY}.bounce")])
-                             > 1e-9)
-    if on_body.size < 2 or not np.any(excess[on_body] > 0):
-        return None
-    target = np.sqrt(excess[on_body])
-    best = None
-    for x_m in attached_positions(vehicle):
-        dofs_new = (*dofs, ("attached", f_start, float(x_m)))
-        try:
-            candidate = residual_vehicle(vehicle, dofs_new)
-        except ValueError:
-            continue
-        c, e = observe(candidate)
-        modes = modal_analysis(candidate.M, candidate.C, candidate.K, candidate.dof_names)
-        own = np.array([d == name for d in candidate.dof_names])
-        share = energy_share(candidate.M, modes.mode_shapes, own)
-        shape = np.abs(c[on_body] @ modes.mode_shapes[:, int(np.argmax(share))])
-        mac = _mac(shape, target)
-        if best is None or mac > best[0]:
-            best = (mac, dofs_new, candidate, c, e)
-    return best
-
-
 def _probed(spectra, speed_mps, settings, previous, option) -> tuple:
     """(start cost, dofs, vehicle, C, E, start scales) of one kind option: its start at the
     generic DOF's modal mass (or mass), or at :data:`HEAVY_START` times it with its stiffness
@@ -479,7 +345,7 @@ def _probed(spectra, speed_mps, settings, previous, option) -> tuple:
     costs less (the second only when the first does not lower the cost)."""
     dofs_new, flexible, c, e = option
     start = _start_scales(previous)
-    own_sets = _newest_sets(flexible, dofs_new, settings)
+    own_sets = newest_sets(flexible, dofs_new, settings)
     probes = []
     for factor in (1.0, HEAVY_START):
         trial_start = {**start, **dict.fromkeys(own_sets, factor)}
@@ -502,17 +368,3 @@ def _refit(spectra, speed_mps, settings, probed) -> tuple:
     return dofs_new, update
 
 
-def _newest_sets(flexible, dofs, settings) -> tuple:
-    """The fitted sets of the newest residual DOF's mass, stiffness and damping (its groups
-    under the group parameterisation)."""
-    kind = dofs[-1][0]
-    if settings.parameterisation == "group":
-        prefix = "attached" if kind == "attached" else "elastic"
-        return tuple(f"{prefix}_{f}" for f in ("mass", "stiffness", "damping"))
-    number = sum(k == kind for k, _, _ in dofs)
-    if kind == "attached":
-        name = f"{ATTACHED_PREFIX}{number}"
-        return (f"{name}.mass_kg", f"{name}_mount.stiffness_n_per_m",
-                f"{name}_mount.damping_ns_per_m")
-    return tuple(f"{BODY}.{kind}{number}.{f}"
-                 for f in ("modal_mass", "modal_stiffness", "modal_damping"))
