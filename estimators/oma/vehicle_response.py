@@ -22,6 +22,8 @@ about as much as one extra solve, whatever their number.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 #: Relative eigenvalue below which a part's factor is dropped (exact zeros of rank-1 parts).
@@ -141,20 +143,16 @@ class TransferDerivative:
                  dense: dict) -> None:
         self.left, self.right, self.owners, self.n_fitted = left, right, owners, n_fitted
         self.dense = dense
-        self.one_to_one = np.array_equal(owners, np.arange(n_fitted))
-        # owners ascend (the columns are built parameter by parameter): the columns of each
-        # parameter are one contiguous run, summed by one reduceat pass
-        self._starts = np.searchsorted(owners, np.arange(n_fitted))
-        self._owned = np.isin(np.arange(n_fitted), owners)
+        self.one_to_one, self._runs = _owner_runs(owners, n_fitted)
 
     def per_parameter(self, per_column: np.ndarray) -> np.ndarray:
         """Sum an array over factor columns (axis 0, length R) into parameters (n_fitted)."""
         if self.one_to_one:
             return per_column
         out = np.zeros((self.n_fitted, *per_column.shape[1:]), per_column.dtype)
-        owned = np.flatnonzero(self._owned)
+        owned, starts = self._runs
         if owned.size:
-            out[owned] = np.add.reduceat(per_column, self._starts[owned], axis=0)
+            out[owned] = np.add.reduceat(per_column, starts, axis=0)
         return out
 
     def full(self) -> np.ndarray:
@@ -164,3 +162,20 @@ class TransferDerivative:
         for j, values in self.dense.items():
             out[j] = out[j] + values
         return out
+
+
+@functools.lru_cache(maxsize=64)
+def _owner_runs_cached(owners_bytes: bytes, n_fitted: int) -> tuple:
+    owners = np.frombuffer(owners_bytes, dtype=np.int64)
+    one_to_one = np.array_equal(owners, np.arange(n_fitted))
+    # owners ascend (the columns are built parameter by parameter): each parameter's columns
+    # are one contiguous run, summed by one reduceat pass
+    owned = np.flatnonzero(np.isin(np.arange(n_fitted), owners))
+    return one_to_one, (owned, np.searchsorted(owners, owned))
+
+
+def _owner_runs(owners: np.ndarray, n_fitted: int) -> tuple:
+    """(one to one, (parameters that own columns, the start of each one's run)), cached per
+    owner list (the same for every evaluation of a fit)."""
+    return _owner_runs_cached(np.ascontiguousarray(owners, dtype=np.int64).tobytes(),
+                              int(n_fitted))

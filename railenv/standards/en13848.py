@@ -100,7 +100,13 @@ def band_power_gain(n_cycles_per_m: object, band: str, dx_m: float = RECORDING_S
     nyquist = 0.5 / dx_m
     inside = (n > 0) & (n < nyquist)
     gain = np.zeros_like(n)
-    _, h = scipy.signal.sosfreqz(sos, worN=n[inside], fs=1.0 / dx_m)
+    # H(z) = Π_k (b0 + b1 z⁻¹ + b2 z⁻²) / (a0 + a1 z⁻¹ + a2 z⁻²) at z = e^{i 2π n Δx}: the
+    # response scipy.signal.sosfreqz gives, evaluated directly (every band score calls it)
+    z1 = np.exp(-2j * np.pi * n[inside] * dx_m)
+    z2 = z1 * z1
+    h = np.ones_like(z1)
+    for b0, b1, b2, a0, a1, a2 in sos:
+        h *= (b0 + b1 * z1 + b2 * z2) / (a0 + a1 * z1 + a2 * z2)
     gain[inside] = np.abs(h) ** 4
     return gain
 
