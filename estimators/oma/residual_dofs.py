@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimators.errors import EstimatorValueError
+from estimators.metrics import mac
 from estimators.oma.adequacy import (
     ModelAdequacy,
     effective_averages,
@@ -57,13 +58,7 @@ from estimators.oma.model_update import (
     start_data_cost,
     update_model,
 )
-from estimators.oma.residual_kinds import (
-    BODY,
-    body_length_m,
-    kind_options,
-    mac,
-    newest_sets,
-)
+from estimators.oma.residual_kinds import BODY, body_length_m, kind_options, newest_sets
 from estimators.spectra import SpectralMatrix
 
 __all__ = ["ResidualUpdate", "adequacy_message", "adequacy_of", "body_length_m",
@@ -110,8 +105,9 @@ class ResidualUpdate:
     Attributes
     ----------
     update : ModelUpdate
-        The chosen model's update (its ``modal`` estimate, with ``kinds`` "elastic" for the
-        modes mostly in the added DOFs, ``adequacy`` the chosen model's test and
+        The chosen model's update (its ``modal`` estimate, with ``kinds`` "elastic" or
+        "attached" for the modes mostly in the added DOFs, ``adequacy`` the chosen model's
+        test and
         ``settings["nominal_adequacy"]`` the nominal one's).
     residual_dofs : tuple of (str, float, float or None)
         (kind, start frequency [Hz], position x [m] of an attached oscillator, None for the
@@ -227,8 +223,9 @@ def update_with_residual_dofs(spectra: SpectralMatrix, vehicle, speed_mps: float
             break
         dofs, best, best_test, best_bic = accepted
         current, current_test = best, best_test
-    modal = _with_model_form_std(best.modal, nominal.modal) if dofs else best.modal
-    if dofs:  # the nominal model's input spectrum, for the track estimate's model-form part
+    modal = best.modal
+    if dofs:  # model-form parts: the rigid modes' shifts, the nominal input spectrum
+        modal = _with_model_form_std(modal, nominal.modal)
         best = dataclasses.replace(best, info={**best.info,
                                                "nominal_input_psd": nominal.input_psd})
     modal = dataclasses.replace(modal, adequacy=best_test, settings={
@@ -259,18 +256,17 @@ def _with_model_form_std(modal, nominal):
     ±:data:`FORM_PAIR_FRACTION` in frequency, the best MAC); modes without a counterpart, and
     the residual DOFs' own modes, keep their std. ``settings["model_form_std_hz"]`` and
     ``["model_form_damping_std"]`` hold the terms (0 where none)."""
-    u_f = np.zeros(modal.frequencies_hz.size)
+    f, f_nominal = modal.frequencies_hz, nominal.frequencies_hz
+    u_f = np.zeros(f.size)
     u_z = np.zeros_like(u_f)
-    for k, (f, kind) in enumerate(zip(modal.frequencies_hz, modal.kinds, strict=True)):
-        if kind != "rigid" or nominal.frequencies_hz.size == 0:
-            continue
-        near = np.abs(nominal.frequencies_hz - f) <= FORM_PAIR_FRACTION * f
-        macs = np.where(near, [mac(modal.shapes[:, k], nominal.shapes[:, j])
-                               for j in range(nominal.frequencies_hz.size)], 0.0)
-        j = int(np.argmax(macs))
-        if macs[j] >= FORM_PAIR_MAC:
-            u_f[k] = abs(f - nominal.frequencies_hz[j]) / np.sqrt(3.0)
-            u_z[k] = abs(modal.damping_ratios[k] - nominal.damping_ratios[j]) / np.sqrt(3.0)
+    if f_nominal.size:
+        near = np.abs(f_nominal[None, :] - f[:, None]) <= FORM_PAIR_FRACTION * f[:, None]
+        macs = np.where(near, mac(modal.shapes, nominal.shapes), 0.0)  # (modes, nominal)
+        for k, kind in enumerate(modal.kinds):
+            j = int(np.argmax(macs[k]))
+            if kind == "rigid" and macs[k, j] >= FORM_PAIR_MAC:
+                u_f[k] = abs(f[k] - f_nominal[j]) / np.sqrt(3.0)
+                u_z[k] = abs(modal.damping_ratios[k] - nominal.damping_ratios[j]) / np.sqrt(3.0)
     return dataclasses.replace(
         modal, frequency_std_hz=np.hypot(modal.frequency_std_hz, u_f),
         damping_std=np.hypot(modal.damping_std, u_z),
@@ -345,7 +341,7 @@ def _probed(spectra, speed_mps, settings, previous, option) -> tuple:
     costs less (the second only when the first does not lower the cost)."""
     dofs_new, flexible, c, e = option
     start = _start_scales(previous)
-    own_sets = newest_sets(flexible, dofs_new, settings)
+    own_sets = newest_sets(dofs_new, settings)
     probes = []
     for factor in (1.0, HEAVY_START):
         trial_start = {**start, **dict.fromkeys(own_sets, factor)}

@@ -21,7 +21,8 @@ import functools
 import numpy as np
 
 from estimators.errors import EstimatorValueError
-from railenv.modal import energy_share, modal_analysis
+from estimators.metrics import mac
+from railenv.modal import energy_share
 from railenv.vehicles.equipment import with_attached_oscillator
 from railenv.vehicles.flexible import uniform_body_modes, with_flexible_body
 from railenv.vehicles.parameter_groups import ATTACHED_PREFIX
@@ -91,11 +92,6 @@ def residual_vehicle(vehicle, dofs):
     return out
 
 
-def mac(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(np.vdot(a, b)) ** 2 / max(np.vdot(a, a).real * np.vdot(b, b).real,
-                                                    1e-300))
-
-
 def kind_options(spectra, vehicle, observe, dofs, f_start, kinds, current) -> list:
     """(dofs, vehicle, C, E) per kind of a new DOF at ``f_start`` (``current``: the update
     it is added to, whose excess power places an attached oscillator)."""
@@ -104,7 +100,7 @@ def kind_options(spectra, vehicle, observe, dofs, f_start, kinds, current) -> li
         if kind == "attached":
             option = _attached_option(spectra, vehicle, observe, dofs, f_start, current)
             if option is not None:
-                options.append(option[1:])
+                options.append(option)
             continue
         dofs_new = (*dofs, (kind, f_start, None))
         try:
@@ -129,7 +125,7 @@ def attached_positions(vehicle) -> np.ndarray:
 
 
 def _attached_option(spectra, vehicle, observe, dofs, f_start, current):
-    """(MAC, dofs, vehicle, C, E) of an attached oscillator at ``f_start``, placed where its
+    """(dofs, vehicle, C, E) of an attached oscillator at ``f_start``, placed where its
     mode explains the excess power: the position (:func:`attached_positions`) whose model
     mode with most energy in the oscillator has |C φ| on the car-body channels best matching
     (MAC) √(excess), the measured minus the current fit's auto-spectra (floored at 0)
@@ -157,17 +153,17 @@ def _attached_option(spectra, vehicle, observe, dofs, f_start, current):
         except ValueError:
             continue
         c, e = observe(candidate)
-        modes = modal_analysis(candidate.M, candidate.C, candidate.K, candidate.dof_names)
+        shapes = candidate.modes().mode_shapes
         own = np.array([d == name for d in candidate.dof_names])
-        share = energy_share(candidate.M, modes.mode_shapes, own)
-        shape = np.abs(c[on_body] @ modes.mode_shapes[:, int(np.argmax(share))])
-        match = mac(shape, target)
+        shape = np.abs(c[on_body] @ shapes[:, int(np.argmax(energy_share(candidate.M, shapes,
+                                                                          own)))])
+        match = float(mac(shape[:, None], target[:, None])[0, 0])
         if best is None or match > best[0]:
-            best = (match, dofs_new, candidate, c, e)
-    return best
+            best = (match, (dofs_new, candidate, c, e))
+    return None if best is None else best[1]
 
 
-def newest_sets(flexible, dofs, settings) -> tuple:
+def newest_sets(dofs, settings) -> tuple:
     """The fitted sets of the newest residual DOF's mass, stiffness and damping (its groups
     under the group parameterisation)."""
     kind = dofs[-1][0]

@@ -22,8 +22,6 @@ about as much as one extra solve, whatever their number.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 #: Relative eigenvalue below which a part's factor is dropped (exact zeros of rank-1 parts).
@@ -89,6 +87,7 @@ class VehicleResponse:
                                     self.jw[:, None])) * lam[None, :] if lam.size else \
             np.zeros((w.size, 0), complex)
         self._owners = np.array(owners, dtype=int)
+        self._runs = owner_runs(self._owners, self.fitted.size)
         self._rail_parts = [(j, split.rail_displacement_gain[g], split.rail_velocity_gain[g])
                             for j, g in enumerate(self.fitted)
                             if np.any(split.rail_displacement_gain[g])
@@ -131,7 +130,7 @@ class VehicleResponse:
                  * (c_alpha @ (t2_j[None] + self.jw[:, None, None] * t1_j[None]))
                  for j, t2_j, t1_j in self._rail_parts}
         return h, TransferDerivative(outer_left, outer_right, self._owners, self.fitted.size,
-                                     dense)
+                                     dense, self._runs)
 
 
 class TransferDerivative:
@@ -140,10 +139,10 @@ class TransferDerivative:
     O(n_ch + n_c) per column instead of O(n_ch · n_c)."""
 
     def __init__(self, left: np.ndarray, right: np.ndarray, owners: np.ndarray, n_fitted: int,
-                 dense: dict) -> None:
+                 dense: dict, runs: tuple | None = None) -> None:
         self.left, self.right, self.owners, self.n_fitted = left, right, owners, n_fitted
         self.dense = dense
-        self.one_to_one, self._runs = _owner_runs(owners, n_fitted)
+        self.one_to_one, self._runs = owner_runs(owners, n_fitted) if runs is None else runs
 
     def per_parameter(self, per_column: np.ndarray) -> np.ndarray:
         """Sum an array over factor columns (axis 0, length R) into parameters (n_fitted)."""
@@ -164,18 +163,11 @@ class TransferDerivative:
         return out
 
 
-@functools.lru_cache(maxsize=64)
-def _owner_runs_cached(owners_bytes: bytes, n_fitted: int) -> tuple:
-    owners = np.frombuffer(owners_bytes, dtype=np.int64)
-    one_to_one = np.array_equal(owners, np.arange(n_fitted))
-    # owners ascend (the columns are built parameter by parameter): each parameter's columns
-    # are one contiguous run, summed by one reduceat pass
+def owner_runs(owners: np.ndarray, n_fitted: int) -> tuple:
+    """(one to one, (parameters that own columns, the start of each one's run)) of a factor
+    column owner list; owners ascend (the columns are built parameter by parameter), so each
+    parameter's columns are one contiguous run, summed by one reduceat pass."""
+    owners = np.asarray(owners, dtype=int)
+    one_to_one = bool(np.array_equal(owners, np.arange(n_fitted)))
     owned = np.flatnonzero(np.isin(np.arange(n_fitted), owners))
     return one_to_one, (owned, np.searchsorted(owners, owned))
-
-
-def _owner_runs(owners: np.ndarray, n_fitted: int) -> tuple:
-    """(one to one, (parameters that own columns, the start of each one's run)), cached per
-    owner list (the same for every evaluation of a fit)."""
-    return _owner_runs_cached(np.ascontiguousarray(owners, dtype=np.int64).tobytes(),
-                              int(n_fitted))
